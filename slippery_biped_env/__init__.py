@@ -1,0 +1,9 @@
+"""slippery_biped_env: bipedal walking on slippery ground (Ma, Or and Ames, AMBER-3M).
+
+Layout, dependencies pointing one way: ``model`` (MJCF robots) -> ``dynamics`` (symbolic rigid-body
+model, compiled evaluation) -> ``hybrid`` (stick/slip simulator) -> ``control`` -> ``gait`` ->
+``envs``.
+"""
+
+__version__ = "0.1.0"
+__all__ = ["__version__"]
