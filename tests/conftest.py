@@ -1,0 +1,31 @@
+"""Shared fixtures: the robots every physics test runs on."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slippery_biped_env.dynamics import BipedDynamics
+
+TEST_MODELS = Path(__file__).parent / "models"
+
+#: AMBER-3M as shipped, and RABBIT as a second, differently written planar biped.
+ROBOTS = {"amber3m": "amber3m", "rabbit": TEST_MODELS / "rabbit.xml"}
+
+
+@pytest.fixture(scope="session", params=sorted(ROBOTS))
+def biped(request: pytest.FixtureRequest) -> BipedDynamics:
+    return BipedDynamics.from_robot(ROBOTS[request.param])
+
+
+@pytest.fixture(scope="session")
+def amber() -> BipedDynamics:
+    return BipedDynamics.from_robot("amber3m")
+
+
+def random_states(n_dof: int, count: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """States spread well beyond a walking gait: angles in +-pi, velocities of a few rad/s."""
+    rng = np.random.default_rng(seed)
+    return [(rng.uniform(-np.pi, np.pi, n_dof), rng.normal(0.0, 3.0, n_dof)) for _ in range(count)]
