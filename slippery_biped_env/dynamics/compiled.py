@@ -27,7 +27,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["CompiledFunction", "cache_directory", "compile_to_c"]
+__all__ = ["CompiledFunction", "cache_directory", "compile_library", "compile_to_c"]
 
 _COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno")
 
@@ -48,13 +48,18 @@ def _compiler() -> str | None:
 
 
 def compile_to_c(function: ca.Function) -> ca.Function:
-    """The same function, generated as C, compiled (or taken from the cache) and loaded.
+    """The same function, generated as C, compiled (or taken from the cache) and loaded."""
+    return compile_library([function], function.name())[0]
 
-    Falls back to ``function`` itself, with a warning, when no C compiler is available or
+
+def compile_library(functions: list[ca.Function], library_name: str) -> list[ca.Function]:
+    """Generate several functions into one C file, compile it once (or reuse the cache), load.
+
+    Falls back to the functions themselves, with a warning, when no C compiler is available or
     ``SLIPPERY_BIPED_COMPILE=0`` is set.
     """
     if os.environ.get("SLIPPERY_BIPED_COMPILE", "1") == "0":
-        return function
+        return functions
     compiler = _compiler()
     if compiler is None:
         warnings.warn(
@@ -62,16 +67,16 @@ def compile_to_c(function: ca.Function) -> ca.Function:
             RuntimeWarning,
             stacklevel=2,
         )
-        return function
-    name = function.name()
+        return functions
     with tempfile.TemporaryDirectory() as scratch:
-        source_path = Path(scratch) / f"{name}.c"
+        source_path = Path(scratch) / f"{library_name}.c"
         generator = ca.CodeGenerator(source_path.name, {"with_header": False})
-        generator.add(function)
+        for function in functions:
+            generator.add(function)
         generator.generate(scratch + os.sep)
         source = source_path.read_bytes()
         key = hashlib.sha256(source + " ".join(_COMPILE_FLAGS).encode()).hexdigest()[:20]
-        library = cache_directory() / f"{name}_{key}.so"
+        library = cache_directory() / f"{library_name}_{key}.so"
         if not library.exists():
             library.parent.mkdir(parents=True, exist_ok=True)
             partial = library.with_suffix(f".{os.getpid()}.tmp")
@@ -79,13 +84,13 @@ def compile_to_c(function: ca.Function) -> ca.Function:
             result = subprocess.run(command, capture_output=True, text=True, check=False)
             if result.returncode != 0:
                 warnings.warn(
-                    f"compiling {name} failed, running it in CasADi's VM: {result.stderr[:400]}",
+                    f"compiling {library_name} failed, using CasADi's VM: {result.stderr[:400]}",
                     RuntimeWarning,
                     stacklevel=2,
                 )
-                return function
+                return functions
             partial.replace(library)  # atomic: a concurrent run never loads half a library
-    return ca.external(name, str(library))
+    return [ca.external(function.name(), str(library)) for function in functions]
 
 
 def _with_dense_outputs(function: ca.Function) -> ca.Function:
@@ -116,7 +121,24 @@ class CompiledFunction:
 
     def __init__(self, function: ca.Function, *, compile: bool = True):
         function = _with_dense_outputs(function)
-        self.function = compile_to_c(function) if compile else function
+        self._bind(function, compile_to_c(function) if compile else function)
+
+    @classmethod
+    def bundle(
+        cls, functions: list[ca.Function], library_name: str, *, compile: bool = True
+    ) -> list[CompiledFunction]:
+        """Several functions compiled into one shared library (one compiler run)."""
+        dense = [_with_dense_outputs(function) for function in functions]
+        loaded = compile_library(dense, library_name) if compile else dense
+        out = []
+        for function, implementation in zip(dense, loaded, strict=True):
+            instance = cls.__new__(cls)
+            instance._bind(function, implementation)
+            out.append(instance)
+        return out
+
+    def _bind(self, function: ca.Function, implementation: ca.Function) -> None:
+        self.function = implementation
         self.name = function.name()
         self.inputs = [self._buffer(function.size_in(i)) for i in range(function.n_in())]
         self.outputs = [self._buffer(function.size_out(i)) for i in range(function.n_out())]

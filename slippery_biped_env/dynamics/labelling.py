@@ -71,7 +71,7 @@ def stance_labellings(tree: PlanarTree) -> dict[str, StanceLabelling]:
         actuators = [*stance.actuators[::-1], *swing.actuators]
         if sorted(dofs) != list(range(tree.nv)):
             raise ModelError("every dof must belong to the base or to exactly one leg")
-        if min(actuators) < 0 or sorted(actuators) != list(range(len(actuators))):
+        if sorted(actuators) != list(range(len(actuators))):
             raise ModelError(
                 "each leg joint needs exactly one actuator, and nothing else may have one"
             )

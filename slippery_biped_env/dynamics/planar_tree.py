@@ -62,7 +62,8 @@ class Leg:
     """One leg: its point foot and the dofs between the shared base and the foot.
 
     ``dofs`` run from the hip down to the foot; ``actuators[i]`` drives ``dofs[i]`` (or is -1 when
-    that dof is passive).
+    that dof is passive). A leg may have no dofs: a contact point on the base itself (the end of a
+    rod, say), which is how single-body test cases such as the Painleve rod load.
     """
 
     name: str
@@ -115,8 +116,6 @@ class PlanarTree:
         for name, site, chain in zip(leg_names, foot_sites, chains, strict=True):
             site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
             own = tuple(d for d in chain if d not in shared)
-            if not own:
-                raise ModelError(f"foot site {site!r} has no joints of its own below the base")
             legs.append(
                 Leg(
                     name=name,

@@ -97,7 +97,9 @@ class SymbolicDynamics:
         self.total_mass: float = tree.total_mass
         self.com: ca.SX = com_sum / self.total_mass
         self.feet: dict[str, FootKinematics] = {
-            leg.name: self._foot(frames, leg.body, leg.foot_offset, leg.dofs[0])
+            leg.name: self._foot(
+                frames, leg.body, leg.foot_offset, leg.dofs[0] if leg.dofs else None
+            )
             for leg in tree.legs
         }
 
@@ -133,7 +135,7 @@ class SymbolicDynamics:
         return _Frames(origins=origins, angles=angles, leg_roots=anchors)
 
     def _foot(
-        self, frames: _Frames, body: int, offset: tuple[float, float], hip_dof: int
+        self, frames: _Frames, body: int, offset: tuple[float, float], hip_dof: int | None
     ) -> FootKinematics:
         position = frames.origins[body] + planar_rotation(frames.angles[body]) @ ca.DM(offset)
         jacobian = ca.jacobian(position, self.q)
@@ -143,7 +145,7 @@ class SymbolicDynamics:
             velocity=velocity,
             jacobian=jacobian,
             jacobian_dot_qd=ca.jacobian(velocity, self.q) @ self.qd,
-            hip_position=frames.leg_roots[hip_dof],
+            hip_position=frames.origins[body] if hip_dof is None else frames.leg_roots[hip_dof],
         )
 
     @cached_property

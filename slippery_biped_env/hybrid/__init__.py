@@ -1,0 +1,48 @@
+"""The exact stick/slip hybrid simulator of a planar biped on Coulomb-friction ground."""
+
+from slippery_biped_env.hybrid.contact import (
+    AffineDomainDynamics,
+    Impact,
+    domain_dynamics,
+    slipping_impact,
+    sticking_impact,
+)
+from slippery_biped_env.hybrid.controller import (
+    ControlContext,
+    Controller,
+    JointPD,
+    PassiveController,
+)
+from slippery_biped_env.hybrid.domains import PAPER_EDGES, Domain, edge_name
+from slippery_biped_env.hybrid.events import FAULT_REASONS, AdvanceResult, Event, Fault
+from slippery_biped_env.hybrid.simulator import (
+    HybridSimulator,
+    Observation,
+    SimulationFault,
+    Trajectory,
+)
+from slippery_biped_env.hybrid.terrain import FrictionField
+
+__all__ = [
+    "FAULT_REASONS",
+    "PAPER_EDGES",
+    "AdvanceResult",
+    "AffineDomainDynamics",
+    "ControlContext",
+    "Controller",
+    "Domain",
+    "Event",
+    "Fault",
+    "FrictionField",
+    "HybridSimulator",
+    "Impact",
+    "JointPD",
+    "Observation",
+    "PassiveController",
+    "SimulationFault",
+    "Trajectory",
+    "domain_dynamics",
+    "edge_name",
+    "slipping_impact",
+    "sticking_impact",
+]

@@ -1,0 +1,78 @@
+"""What the simulator reports: events (graph edges and others), faults, and interval accounting."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from slippery_biped_env.hybrid.domains import Domain
+
+__all__ = ["FAULT_REASONS", "AdvanceResult", "Event", "Fault"]
+
+#: Why a simulation can stop before its time is up. Each ends it; none is integrated through.
+FAULT_REASONS = {
+    "painleve": "the slip problem is inconsistent or indeterminate (J_z D^-1 Jt^T <= 0, "
+    "or no unique consistent slip direction)",
+    "zeno": "too many transitions in a short window (chattering)",
+    "double_support": "after an impact the old stance foot does not leave the ground",
+    "non_finite": "the state became NaN or infinite",
+    "liftoff": "the stance foot left the ground and flight simulation is off",
+    "step_underflow": "the integrator cannot meet its tolerance with its shortest step (contact "
+    "forces growing without bound, as on the approach to a Painleve singularity)",
+}
+
+
+@dataclass(frozen=True)
+class Event:
+    """One discrete event, with the state just before and just after it (MuJoCo dof order).
+
+    ``edge`` is a graph edge (``"0->s"``, ``"I:0->0"``, ... see :mod:`.domains`), ``"patch"`` for a
+    slipping foot crossing into ground of another friction, or ``"fault:<reason>"``.
+    """
+
+    time: float  # s
+    edge: str
+    domain_before: Domain
+    domain_after: Domain
+    stance_before: str
+    stance_after: str
+    q_before: np.ndarray
+    qd_before: np.ndarray
+    q_after: np.ndarray
+    qd_after: np.ndarray
+    kinetic_energy_before: float  # J
+    kinetic_energy_after: float  # J
+    mu: float  # friction at the (new) stance foot
+    impulse: tuple[float, float] | None = None  # (Lambda_x, Lambda_z) of an impact, N s
+
+    @property
+    def is_impact(self) -> bool:
+        return self.edge.startswith("I:")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A physics fault that ended the simulation: a reason from :data:`FAULT_REASONS`."""
+
+    reason: str
+    time: float
+    detail: str
+
+    def __str__(self) -> str:
+        return f"{self.reason} at t = {self.time:.9f} s: {self.detail}"
+
+
+@dataclass
+class AdvanceResult:
+    """What happened over one call of :meth:`HybridSimulator.advance`."""
+
+    events: list[Event] = field(default_factory=list)
+    duration: float = 0.0  # s actually simulated
+    motor_work: float = 0.0  # J, int u . qd_a dt
+    positive_work: float = 0.0  # J, int sum_k max(u_k qd_k, 0) dt
+    friction_work: float = 0.0  # J dissipated by slip, int mu lambda_z |xd_s| dt
+    slip_distance: float = 0.0  # m, int |xd_s| dt
+    torque_squared: float = 0.0  # N^2 m^2 s, int u^T u dt
+    impact_loss: float = 0.0  # J of kinetic energy lost in impacts
+    fault: Fault | None = None

@@ -1,0 +1,325 @@
+"""Compiled closed-loop integrators of each contact domain, with their guard functions.
+
+For every stance leg and contact domain (stick, slip, flight) this module builds, as CasADi
+functions compiled together into one C library:
+
+* ``step``: one Dormand-Prince 5(4) step of length ``h`` of the closed-loop dynamics, with the
+  guards at its end and an estimate of its local error. The event locator root-finds on ``h``.
+* ``integrate``: ``substeps`` such steps in one call (a compiled loop, ``mapaccum``), returning
+  every intermediate state, guard vector and error estimate, so Python runs once per control
+  period, not once per Runge-Kutta stage, and sees a sign change of any guard wherever it happens.
+* ``observe``: torques, contact force, guards and accelerations at one state.
+
+Dormand-Prince rather than classical RK4: its embedded fourth-order solution gives a local error
+estimate for free, which the simulator uses to shrink the step where the dynamics stiffen (contact
+forces grow without bound on the approach to a Painleve singularity, for instance), and its last
+stage is the first stage of the next step (FSAL), which also yields the guards at the step's end.
+Six right-hand-side evaluations per step, each a call of one compiled function.
+
+The integrated state is ``(q, qd, w)`` in MuJoCo dof order, where ``w`` are running integrals that
+the energy accounting needs: motor work, positive motor work, friction work
+``int mu lambda_z |xd_s| dt``, slip distance ``int |xd_s| dt`` and ``int u^T u dt``. Integrating
+them with the same scheme as the state makes the energy balance hold to integration accuracy.
+
+Every guard is positive inside its domain and crosses zero at the event.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
+from slippery_biped_env.hybrid.contact import domain_dynamics
+from slippery_biped_env.hybrid.controller import ControlContext, Controller
+from slippery_biped_env.hybrid.domains import Domain
+
+__all__ = ["ACCOUNTS", "GUARDS", "DomainFunctions", "build_domain_functions"]
+
+#: Running integrals appended to (q, qd), in this order (J, J, J, m, N^2 m^2 s).
+ACCOUNTS = ("motor_work", "positive_work", "friction_work", "slip_distance", "torque_squared")
+
+#: Guard names of each domain kind, in the order the compiled functions return them.
+GUARDS: dict[str, tuple[str, ...]] = {
+    # mu lambda_z - lambda_x: lambda_x reaches +mu lambda_z, the foot starts slipping backward;
+    # mu lambda_z + lambda_x: lambda_x reaches -mu lambda_z, the foot starts slipping forward.
+    "stick": ("slip_backward", "slip_forward", "liftoff", "touchdown"),
+    # sigma xd_s: the slip velocity reaches zero; J_z D^-1 Jt^T: Painleve; sigma (x_b - x_s): the
+    # slipping foot reaches a friction-patch boundary.
+    "slip": ("stop", "liftoff", "painleve", "touchdown", "patch"),
+    "flight": ("stance_touchdown", "touchdown"),
+}
+
+#: Representative domain of each kind (slip is built once with sigma as an input).
+_KIND_DOMAIN = {"stick": Domain.STICK, "slip": Domain.SLIP_FORWARD, "flight": Domain.FLIGHT}
+
+
+@dataclass
+class DomainFunctions:
+    """The compiled functions of one (stance leg, domain kind).
+
+    Inputs of all three, after the state: held input v (stance order, N m), mu, sigma, controller
+    parameters, the patch boundary ahead x_b (m); ``step`` and ``integrate`` then take the step
+    length h (s) and the error tolerance.
+
+    * ``step(x, v, mu, sigma, p, x_b, h, tol) -> (x_next, guards_next, error)``
+    * ``integrate(x, v, mu, sigma, p, x_b, h, tol) -> (states nx x N, guards ng x N, errors 1 x N)``
+    * ``observe(x, v, mu, sigma, p, x_b) -> (torque, reference_torque, contact_force, guards,
+      qdd, foot_acceleration)``, torques in stance order and after saturation, the stance foot's
+      acceleration ``J qdd + Jdot qd`` as (x, z).
+    """
+
+    stance_leg: str
+    kind: str
+    step: CompiledFunction
+    integrate: CompiledFunction
+    observe: CompiledFunction
+
+    @property
+    def guard_names(self) -> tuple[str, ...]:
+        return GUARDS[self.kind]
+
+
+def build_domain_functions(
+    biped: BipedDynamics,
+    controller: Controller,
+    substeps: int,
+    *,
+    compile: bool = True,
+) -> dict[tuple[str, str], DomainFunctions]:
+    """Compiled functions for every (stance leg, domain kind), keyed by that pair."""
+    n, m = biped.n, biped.tree.actuation.shape[1]
+    nx = 2 * n + len(ACCOUNTS)
+    x = ca.SX.sym("x", nx)
+    held = ca.SX.sym("v", m)
+    mu = ca.SX.sym("mu")
+    sigma = ca.SX.sym("sigma")
+    params = ca.SX.sym("p", controller.parameter_count)
+    boundary = ca.SX.sym("x_b")
+    inputs = [held, mu, sigma, params, boundary]
+    names = ["v", "mu", "sigma", "p", "x_b"]
+
+    functions: list[ca.Function] = []
+    keys: list[tuple[str, str]] = []
+    for stance_leg in biped.leg_names:
+        labelling = biped.labellings[stance_leg]
+        for kind, domain in _KIND_DOMAIN.items():
+            base = f"{biped.mjmodel_name}_{stance_leg}_{kind}"
+            rhs, observe = _closed_loop(biped, controller, labelling, domain, x, inputs, base)
+            core = _dopri_core(f"{base}_core", rhs, nx, 2 * n, inputs, names)
+            functions += [
+                _step(f"{base}_step", core, rhs, nx, inputs, names),
+                _integrate(f"{base}_integrate", core, rhs, nx, inputs, substeps, names),
+                ca.Function(
+                    f"{base}_observe",
+                    [x, *inputs],
+                    list(observe),
+                    ["x", *names],
+                    ["torque", "reference_torque", "contact_force", "guards", "qdd", "foot_acc"],
+                ),
+            ]
+            keys.append((stance_leg, kind))
+    library = f"{biped.mjmodel_name}_hybrid_{substeps}"
+    compiled = CompiledFunction.bundle(functions, library, compile=compile)
+    return {
+        key: DomainFunctions(key[0], key[1], *compiled[3 * i : 3 * i + 3])
+        for i, key in enumerate(keys)
+    }
+
+
+def _closed_loop(
+    biped: BipedDynamics,
+    controller: Controller,
+    labelling,
+    domain: Domain,
+    x: ca.SX,
+    inputs: list[ca.SX],
+    name: str,
+) -> tuple[ca.Function, tuple[ca.SX, ...]]:
+    """The closed-loop right-hand side as a Function of (x, inputs), and observations at x."""
+    sym = biped.symbolic
+    n = biped.n
+    held, mu, sigma, params, boundary = inputs
+    q, qd = sym.q, sym.qd
+    stance = sym.feet[labelling.stance_leg]
+    swing = sym.feet[labelling.swing_leg]
+    actuation = ca.DM(sym.B)
+    dynamics = domain_dynamics(
+        sym.D, sym.H, actuation, stance.jacobian, stance.jacobian_dot_qd, domain, mu, sigma
+    )
+    order, act_order = labelling.dof_order, labelling.actuator_order
+    context = ControlContext(
+        dynamics=sym,
+        labelling=labelling,
+        domain=domain,
+        q_mujoco=q,
+        qd_mujoco=qd,
+        q=q[order],
+        qd=qd[order],
+        drift=dynamics.drift[order],
+        input_matrix=dynamics.input_matrix[order, act_order],
+        mu=mu,
+        slip_direction=sigma,
+    )
+    limits = biped.torque_limits[act_order]  # stance order
+    low, high = ca.DM(limits[:, 0]), ca.DM(limits[:, 1])
+    reference = controller.torque(context, params)
+    applied = ca.fmin(ca.fmax(reference + held, low), high)
+    applied_mujoco = ca.SX.zeros(applied.shape[0])
+    for i, actuator in enumerate(act_order):
+        applied_mujoco[int(actuator)] = applied[i]
+
+    qdd = dynamics.acceleration(applied_mujoco)
+    force = dynamics.contact_force(applied_mujoco)
+    power = (actuation.T @ qd) * applied_mujoco
+    slip_speed = sigma * stance.velocity[0] if domain.kind == "slip" else ca.SX(0)
+    accounts = ca.vertcat(
+        ca.sum1(power),
+        ca.sum1(ca.fmax(power, 0)),
+        mu * force[1] * slip_speed,
+        slip_speed,
+        ca.sumsqr(applied),
+    )
+    if domain.kind == "stick":
+        guards = ca.vertcat(
+            mu * force[1] - force[0], mu * force[1] + force[0], force[1], swing.position[1]
+        )
+    elif domain.kind == "slip":
+        guards = ca.vertcat(
+            slip_speed,
+            force[1],
+            dynamics.painleve,
+            swing.position[1],
+            sigma * (boundary - stance.position[0]),
+        )
+    else:
+        guards = ca.vertcat(stance.position[1], swing.position[1])
+    foot_acceleration = stance.jacobian @ qdd + stance.jacobian_dot_qd
+
+    state = ca.vertcat(q, qd, ca.SX.sym("w", x.shape[0] - 2 * n))
+    derivative = ca.vertcat(qd, qdd, accounts)
+    reference_saturated = ca.fmin(ca.fmax(reference, low), high)
+    outputs = (applied, reference_saturated, force, guards, qdd, foot_acceleration)
+    rhs = ca.Function(f"{name}_rhs", [state, *inputs], [derivative, guards])
+    observe_fn = ca.Function("observe", [state, *inputs], list(outputs))
+    return rhs, tuple(observe_fn(x, *inputs))
+
+
+# Dormand-Prince 5(4) tableau: nodes, stage coefficients, 5th-order weights (the last stage row)
+# and the difference between the 5th- and the embedded 4th-order weights.
+_DP_A = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+_DP_ERROR = (
+    71 / 57600,
+    0.0,
+    -71 / 16695,
+    71 / 1920,
+    -17253 / 339200,
+    22 / 525,
+    -1 / 40,
+)
+
+
+def _dopri_core(
+    name: str, rhs: ca.Function, nx: int, n_checked: int, inputs: list[ca.SX], names: list[str]
+) -> ca.Function:
+    """One step from ``z = (x, f(x))`` to ``(x_next, f(x_next))``, guards and error norm.
+
+    The error norm is ``max_i |e_i| / (tol (1 + |x_i|))`` over the first ``n_checked`` entries
+    (q and qd; the running integrals are not controlled): below 1, the step meets ``tol``.
+    Built as an MX graph that calls ``rhs``, so the generated C holds the dynamics once rather
+    than once per stage.
+    """
+    z = ca.MX.sym("z", 2 * nx)
+    args = _mx_like(inputs, names)
+    h, tol = ca.MX.sym("h"), ca.MX.sym("tol")
+    x = z[:nx]
+    stages = [z[nx:]]
+    guards = None
+    for row in _DP_A[1:]:
+        increment = sum((a * k for a, k in zip(row, stages, strict=False) if a != 0.0), ca.MX(0))
+        derivative, guards = rhs(x + h * increment, *args)
+        stages.append(derivative)
+    # The last row of the tableau is the fifth-order solution itself (FSAL): the last stage was
+    # evaluated at x_next, so its derivative and guards belong to x_next.
+    x_next = x + h * sum(
+        (b * k for b, k in zip(_DP_A[-1], stages, strict=False) if b != 0.0), ca.MX(0)
+    )
+    error = h * sum((e * k for e, k in zip(_DP_ERROR, stages, strict=True) if e != 0.0), ca.MX(0))
+    scale = tol * (1 + ca.fabs(x[:n_checked]))
+    error_norm = ca.mmax(ca.fabs(error[:n_checked]) / scale)
+    return ca.Function(
+        name,
+        [z, *args, h, tol],  # type: ignore[list-item]
+        [ca.vertcat(x_next, stages[-1]), guards, error_norm],  # type: ignore[list-item]
+        ["z", *names, "h", "tol"],
+        ["z_next", "guards", "error"],
+    )
+
+
+def _mx_like(inputs: list[ca.SX], names: list[str]) -> list[ca.MX]:
+    return [ca.MX.sym(label, symbol.shape[0]) for label, symbol in zip(names, inputs, strict=True)]
+
+
+def _step(
+    name: str,
+    core: ca.Function,
+    rhs: ca.Function,
+    nx: int,
+    inputs: list[ca.SX],
+    names: list[str],
+) -> ca.Function:
+    """One step from a state alone (the first stage evaluated here)."""
+    x = ca.MX.sym("x", nx)
+    args = _mx_like(inputs, names)
+    h, tol = ca.MX.sym("h"), ca.MX.sym("tol")
+    derivative, _ = rhs(x, *args)
+    z_next, guards, error = core(ca.vertcat(x, derivative), *args, h, tol)
+    return ca.Function(
+        name,
+        [x, *args, h, tol],
+        [z_next[:nx], guards, error],
+        ["x", *names, "h", "tol"],
+        ["x_next", "guards", "error"],
+    )
+
+
+def _integrate(
+    name: str,
+    core: ca.Function,
+    rhs: ca.Function,
+    nx: int,
+    inputs: list[ca.SX],
+    substeps: int,
+    names: list[str],
+) -> ca.Function:
+    """``substeps`` steps of equal length in one compiled loop."""
+    x0 = ca.MX.sym("x", nx)
+    args = _mx_like(inputs, names)
+    h, tol = ca.MX.sym("h"), ca.MX.sym("tol")
+    derivative, _ = rhs(x0, *args)
+    chained = core.mapaccum("loop", substeps)
+    repeated = [ca.repmat(a, 1, substeps) for a in [*args, h, tol]]
+    z, guards, errors = chained(ca.vertcat(x0, derivative), *repeated)
+    return ca.Function(
+        name,
+        [x0, *args, h, tol],
+        [z[:nx, :], guards, errors],
+        ["x", *names, "h", "tol"],
+        ["states", "guards", "errors"],
+    )
+
+
+def stack_state(q: np.ndarray, qd: np.ndarray, accounts: np.ndarray | None = None) -> np.ndarray:
+    """The integrated state vector (q, qd, w)."""
+    w = np.zeros(len(ACCOUNTS)) if accounts is None else accounts
+    return np.concatenate([q, qd, w])
