@@ -129,6 +129,11 @@ def build_domain_functions(
     }
 
 
+def _saturate(torque: ca.SX, low: ca.DM, high: ca.DM) -> ca.SX:
+    """Clip to [low, high] without hiding a NaN (C's fmin and fmax would return the bound)."""
+    return torque - ca.fmax(torque - high, 0) + ca.fmax(low - torque, 0)
+
+
 def _closed_loop(
     biped: BipedDynamics,
     controller: Controller,
@@ -166,7 +171,7 @@ def _closed_loop(
     limits = biped.torque_limits[act_order]  # stance order
     low, high = ca.DM(limits[:, 0]), ca.DM(limits[:, 1])
     reference = controller.torque(context, params)
-    applied = ca.fmin(ca.fmax(reference + held, low), high)
+    applied = _saturate(reference + held, low, high)
     applied_mujoco = ca.SX.zeros(applied.shape[0])
     for i, actuator in enumerate(act_order):
         applied_mujoco[int(actuator)] = applied[i]
@@ -200,7 +205,7 @@ def _closed_loop(
 
     state = ca.vertcat(q, qd, ca.SX.sym("w", x.shape[0] - 2 * n))
     derivative = ca.vertcat(qd, qdd, accounts)
-    reference_saturated = ca.fmin(ca.fmax(reference, low), high)
+    reference_saturated = _saturate(reference, low, high)
     outputs = (applied, reference_saturated, force, guards, qdd, foot_acceleration)
     rhs = ca.Function(f"{name}_rhs", [state, *inputs], [derivative, guards])
     observe_fn = ca.Function("observe", [state, *inputs], list(outputs))

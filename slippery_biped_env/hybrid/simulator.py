@@ -364,7 +364,9 @@ class HybridSimulator:
             hits = np.flatnonzero(crossed.any(axis=0))
             checked = n_sub if hits.size == 0 else int(hits[0]) + 1
             worst = float(np.max(errors[0, :checked]))
-            if worst <= 1.0:  # NaN fails this test too
+            if not np.isfinite(states[:, :checked]).all():
+                worst = math.nan  # the compiled error norm (an fmax) would skip a NaN
+            if worst <= 1.0:  # NaN fails this test
                 break
             if h <= self.min_substep:
                 if not np.isfinite(worst):
@@ -462,6 +464,8 @@ class HybridSimulator:
             self._mu = self.friction.mu_at(foot_x)
             self._set_boundary_ahead(foot_x)
             observation = self._observe(domain, self._held)
+            if self._non_finite(observation):
+                return
             if observation.guards[2] <= 0:
                 self._set_fault(
                     "painleve",
@@ -491,6 +495,8 @@ class HybridSimulator:
         self._project_foot_to_rest()
         self._mu = self.friction.mu_at(self._foot_x())
         stick = self._observe(Domain.STICK, self._held)
+        if self._non_finite(stick):
+            return
         force_x, force_z = stick.contact_force
         origin = before if smooth_edge else Domain.STICK
         if force_z > 0 and abs(force_x) < self._mu * force_z:
@@ -644,6 +650,14 @@ class HybridSimulator:
         self._load_inputs(observe.inputs, self._x, 0.0, domain, held)
         observe.evaluate()
         return Observation(*(array.copy() for array in observe.outputs))
+
+    def _non_finite(self, observation: Observation) -> bool:
+        """True, with a fault set, if torques, forces or accelerations are NaN or infinite."""
+        values = (observation.torque, observation.contact_force, observation.qdd)
+        if all(np.all(np.isfinite(v)) for v in values):
+            return False
+        self._set_fault("non_finite", f"non-finite torque or acceleration: {observation}")
+        return True
 
     def _refresh_guards(self) -> None:
         self._guards = self._observe(self._domain, self._held).guards

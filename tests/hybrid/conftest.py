@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
 import pytest
 
 from slippery_biped_env.dynamics import BipedDynamics
@@ -15,7 +16,9 @@ from tests.hybrid.scenarios import POSTURE
 def make_pd_simulator(amber: BipedDynamics) -> Callable[..., HybridSimulator]:
     """AMBER-3M with a posture-holding PD controller; keyword arguments go to the simulator."""
 
-    def make(kp: float = 300.0, kd: float = 30.0, **kwargs) -> HybridSimulator:
-        return HybridSimulator(amber, JointPD(POSTURE, kp=kp, kd=kd), **kwargs)
+    def make(
+        kp: float = 300.0, kd: float = 30.0, targets: np.ndarray = POSTURE, **kwargs
+    ) -> HybridSimulator:
+        return HybridSimulator(amber, JointPD(targets, kp=kp, kd=kd), **kwargs)
 
     return make

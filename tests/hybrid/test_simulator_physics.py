@@ -157,6 +157,6 @@ def test_held_input_adds_to_the_controller_and_saturates(amber, make_pd_simulato
     held = np.array([5.0, -5.0, 100.0, 0.0])
     torque = sim.observe(held).torque
     np.testing.assert_allclose(torque[[0, 1, 3]], (reference + held)[[0, 1, 3]])
-    assert torque[2] == 40.0
+    assert torque[2] == pytest.approx(40.0, abs=1e-12)
     pd = JointPD(POSTURE)
     assert pd.parameter_count == 12

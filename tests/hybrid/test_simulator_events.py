@@ -1,0 +1,264 @@
+"""Every kind of event in constructed scenarios, the faults, and bad input."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.hybrid import (
+    FAULT_REASONS,
+    PAPER_EDGES,
+    Domain,
+    FrictionField,
+    HybridSimulator,
+    JointPD,
+    SimulationFault,
+    domain_dynamics,
+)
+from tests.conftest import TEST_MODELS
+from tests.hybrid.scenarios import (
+    POSTURE,
+    REACHING_POSTURE,
+    energy_balance_error,
+    run,
+    stance_state,
+)
+
+FLIGHT_EDGES = {"0->f", "s->f", "I:f->0", "I:f->s"}
+#: A spread-legs posture whose forward slip turns Painleve-inconsistent near mu = 0.40.
+SPREAD_POSTURE = np.array([0.1, -0.3, 0.3, 0.2])
+
+
+@pytest.fixture(scope="module")
+def rod() -> BipedDynamics:
+    return BipedDynamics.from_robot(
+        TEST_MODELS / "painleve_rod.xml", foot_sites=("tip", "tail"), leg_names=("tip", "tail")
+    )
+
+
+def _rod_state(rod: BipedDynamics, angle: float, spin: float = 0.0):
+    """The rod at ``angle`` from horizontal on its tip, turning about the tip at ``spin`` rad/s."""
+    q = np.array([0.0, 0.0, angle])
+    tip = rod.evaluate(q, np.zeros(3)).feet["tip"]
+    q[:2] -= tip.position
+    jacobian = rod.evaluate(q, np.zeros(3)).feet["tip"].jacobian
+    centre_velocity = -np.linalg.solve(jacobian[:, :2], jacobian[:, 2] * spin)
+    return q, np.array([*centre_velocity, spin])
+
+
+def test_slip_reversal_is_taken_when_the_stick_forces_leave_the_cone(amber, make_pd_simulator):
+    """Sliding back on a leg that pushes the foot forward: the foot stops, then slides forward."""
+    sim = make_pd_simulator(targets=REACHING_POSTURE, friction=0.3)
+    q, qd = stance_state(amber, REACHING_POSTURE, velocity=[-0.3, 0, 0, 0, 0, 0, 0])
+    sim.reset(q, qd, "left")
+    assert sim.domain is Domain.SLIP_BACKWARD
+    events = run(sim, 0.02)
+    reversal = events[0]
+    assert reversal.edge == "s->s"
+    assert (reversal.domain_before, reversal.domain_after) == (
+        Domain.SLIP_BACKWARD,
+        Domain.SLIP_FORWARD,
+    )
+    foot = amber.evaluate(reversal.q_after, reversal.qd_after).feet["left"]
+    np.testing.assert_allclose(foot.velocity, 0.0, atol=1e-12)
+    assert (
+        abs(amber.evaluate(reversal.q_before, reversal.qd_before).feet["left"].velocity[0]) < 1e-9
+    )
+
+
+def test_slip_ends_in_stick_when_the_stick_forces_are_inside_the_cone(amber, make_pd_simulator):
+    sim = make_pd_simulator(friction=0.6)
+    q, qd = stance_state(amber, POSTURE, velocity=[0.5, 0, 0, 0, 0, 0, 0])
+    sim.reset(q, qd, "left")
+    (stop,) = run(sim, 0.05)
+    assert (stop.edge, stop.domain_before, stop.domain_after) == (
+        "s->0",
+        Domain.SLIP_FORWARD,
+        Domain.STICK,
+    )
+    assert 0.001 < stop.time < 0.05
+    force_x, force_z = sim.observe().contact_force
+    assert abs(force_x) < 0.6 * force_z
+
+
+@pytest.mark.parametrize("mu_offset", [-1e-6, 1e-6])
+def test_painleve_rod_is_flagged_exactly_above_four_thirds(rod, mu_offset):
+    mu = 4 / 3 + mu_offset
+    sim = HybridSimulator(rod, friction=mu)
+    q, _ = _rod_state(rod, (np.pi - np.arctan(4 / 3)) / 2)
+    sim.reset(q, np.array([0.5, 0.0, 0.0]), "tip")  # tip sliding away from the centre
+    if mu_offset > 0:
+        assert sim.fault is not None and sim.fault.reason == "painleve"
+        assert sim.events[-1].edge == "fault:painleve"
+        with pytest.raises(SimulationFault, match="painleve"):
+            sim.advance(0.01)
+    else:
+        assert sim.fault is None and sim.domain is Domain.SLIP_FORWARD
+
+
+def test_amber_forward_slip_turns_painleve_inconsistent_at_its_threshold(amber, make_pd_simulator):
+    """SPEC: with AMBER's rotor inertia, forward slip in a spread stance fails near mu = 0.4."""
+    s = amber.symbolic
+    foot = s.feet["left"]
+    mu = ca.SX.sym("mu")
+    slip = domain_dynamics(
+        s.D, s.H, ca.DM(s.B), foot.jacobian, foot.jacobian_dot_qd, Domain.SLIP_FORWARD, mu
+    )
+    painleve = ca.Function("painleve", [s.q, mu], [slip.painleve])
+    q, qd = stance_state(amber, SPREAD_POSTURE, velocity=[0.3, 0, 0, 0, 0, 0, 0])
+    at_zero, at_one = float(painleve(q, 0.0)), float(painleve(q, 1.0))
+    threshold = at_zero / (at_zero - at_one)  # J_z D^-1 Jt^T is affine in mu
+    assert 0.3 < threshold < 0.5
+    below = make_pd_simulator(targets=SPREAD_POSTURE, friction=threshold * (1 - 1e-6))
+    below.reset(q, qd, "left")
+    assert below.fault is None and below.domain is Domain.SLIP_FORWARD
+    above = make_pd_simulator(targets=SPREAD_POSTURE, friction=threshold * (1 + 1e-6))
+    above.reset(q, qd, "left")
+    assert above.fault is not None and above.fault.reason == "painleve"
+
+
+def test_a_slipping_foot_crossing_a_patch_takes_its_friction(amber, make_pd_simulator):
+    patches = FrictionField(0.6, ((0.001, 1.0, 0.1),))
+    sim = make_pd_simulator(friction=patches)
+    q, qd = stance_state(amber, POSTURE, velocity=[0.5, 0, 0, 0, 0, 0, 0])
+    sim.reset(q, qd, "left")
+    initial = sum(sim.energy())
+    events = run(sim, 0.05)
+    patch = next(e for e in events if e.edge == "patch")
+    foot_x = amber.evaluate(patch.q_after, patch.qd_after).feet["left"].position[0]
+    assert foot_x == pytest.approx(0.001, abs=1e-9)
+    assert patch.mu == 0.1 and sim.mu == 0.1
+    assert abs(energy_balance_error(sim, initial)) < 1e-9 * abs(initial)
+    assert patches.mu_at(0.0) == 0.6 and patches.mu_at(0.5) == 0.1
+
+
+def test_flight_after_liftoff_and_touchdown_from_flight():
+    """RABBIT pushes off hard enough to leave the ground, flies, and lands."""
+    rabbit = BipedDynamics.from_robot(TEST_MODELS / "rabbit.xml")
+    posture = np.array([-0.6, 0.3, 0.6, -1.2])
+    push = np.array([150.0, -75.0, 0.0, 0.0])
+    q, qd = stance_state(rabbit, posture)
+    sim = HybridSimulator(rabbit, JointPD(posture, kp=2000, kd=100), friction=1.0)
+    sim.reset(q, qd, "left")
+    initial = sum(sim.energy())
+    events = run(sim, 0.1, held_input=push)
+    edges = [e.edge for e in events]
+    assert "s->f" in edges or "0->f" in edges
+    landing = next(e for e in events if e.edge.startswith("I:f->"))
+    assert landing.domain_before is Domain.FLIGHT
+    assert abs(energy_balance_error(sim, initial)) < 1e-8 * abs(initial)
+
+    grounded = HybridSimulator(
+        rabbit, JointPD(posture, kp=2000, kd=100), friction=1.0, simulate_flight=False
+    )
+    grounded.reset(q, qd, "left")
+    run(grounded, 0.1, held_input=push)
+    assert grounded.fault is not None and grounded.fault.reason == "liftoff"
+
+
+def test_double_support_ends_the_simulation(rod):
+    """A rod falling flat lands on its second end while the first is still on the ground."""
+    sim = HybridSimulator(rod, friction=0.5)
+    q, qd = _rod_state(rod, 0.9, spin=-2.0)
+    sim.reset(q, qd, "tip")
+    run(sim, 1.0)
+    assert sim.fault is not None and sim.fault.reason == "double_support"
+    last = sim.events[-1]
+    assert last.edge == "fault:double_support"
+    np.testing.assert_array_equal(last.qd_after, last.qd_before)  # the impact is not applied
+
+
+def test_zeno_chattering_is_detected(amber, make_pd_simulator):
+    sim = make_pd_simulator(kd=0.0, friction=1.0, zeno_window=0.05, zeno_max_events=2)
+    q, qd = stance_state(amber, POSTURE)
+    sim.reset(q, qd, "left")
+    run(sim, 2.0)
+    assert sim.fault is not None and sim.fault.reason == "zeno"
+
+
+class _NaNController:
+    """Torque sqrt(p) on every joint: a negative parameter makes it NaN."""
+
+    parameter_count = 1
+
+    def default_parameters(self) -> np.ndarray:
+        return np.array([1.0])
+
+    def torque(self, context, parameters):
+        return ca.sqrt(parameters[0]) * ca.SX.ones(context.input_matrix.shape[1])
+
+
+def test_non_finite_state_is_a_fault_not_a_nan(amber):
+    sim = HybridSimulator(amber, _NaNController(), friction=1.0, compile=False)
+    q, qd = stance_state(amber, POSTURE)
+    sim.reset(q, qd, "left")
+    sim.controller_parameters = np.array([-1.0])  # NaN torque from now on
+    result = sim.advance(0.01)
+    assert result.fault is not None and result.fault.reason == "non_finite"
+    assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.qd))
+    sim.reset(q, qd, "left")  # and at a start, where the contact mode is decided
+    assert sim.fault is not None and sim.fault.reason == "non_finite"
+
+
+def test_start_at_touchdown_applies_the_impact_under_the_new_friction(amber, make_pd_simulator):
+    sim = make_pd_simulator(kd=0.0, friction=1.0)
+    q, qd = stance_state(amber, POSTURE)
+    sim.reset(q, qd, "left")
+    impact = next(e for e in run(sim, 1.1) if e.is_impact)
+    again = make_pd_simulator(kd=0.0, friction=impact.mu)
+    again.reset_at_touchdown(impact.q_before, impact.qd_before, impact.stance_before)
+    first = again.events[0]
+    assert first.edge == impact.edge.replace("I:s", "I:0")
+    np.testing.assert_allclose(first.qd_after, impact.qd_after, atol=1e-12)
+    slippery = make_pd_simulator(kd=0.0, friction=0.05)
+    slippery.reset_at_touchdown(impact.q_before, impact.qd_before, impact.stance_before)
+    assert slippery.events[0].edge == "I:0->s"
+    assert slippery.stance_leg == impact.stance_after
+
+
+def test_event_log_uses_only_the_graph_edges(amber, make_pd_simulator):
+    edges = set()
+    for mu in (0.2, 0.5, 1.0):
+        sim = make_pd_simulator(kd=0.0, friction=mu)
+        q, qd = stance_state(amber, POSTURE)
+        sim.reset(q, qd, "left")
+        events = run(sim, 1.5)
+        assert all(a.time <= b.time for a, b in zip(events, events[1:], strict=False))
+        edges |= {e.edge for e in events}
+    allowed = set(PAPER_EDGES) | FLIGHT_EDGES | {"patch"} | {f"fault:{r}" for r in FAULT_REASONS}
+    assert edges <= allowed
+    assert len(edges & set(PAPER_EDGES)) >= 4
+
+
+def test_bad_input_is_named(amber, make_pd_simulator):
+    sim = make_pd_simulator(friction=1.0)
+    q, qd = stance_state(amber, POSTURE)
+    with pytest.raises(RuntimeError, match="reset"):
+        sim.advance(0.01)
+    with pytest.raises(ValueError, match=r"q must have shape \(7,\)"):
+        sim.reset(q[:6], qd, "left")
+    with pytest.raises(ValueError, match="qd must be finite"):
+        sim.reset(q, np.full(7, np.nan), "left")
+    with pytest.raises(ValueError, match="unknown stance leg 'middle'"):
+        sim.reset(q, qd, "middle")
+    lifted = q.copy()
+    lifted[1] += 0.01
+    with pytest.raises(ValueError, match="stance foot must be on the ground"):
+        sim.reset(lifted, qd, "left")
+    sim.reset(q, qd, "left")
+    with pytest.raises(ValueError, match=r"held input must have shape \(4,\)"):
+        sim.advance(0.01, held_input=np.zeros(3))
+    with pytest.raises(ValueError, match="held input must be finite"):
+        sim.advance(0.01, held_input=np.array([0.0, np.inf, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="duration"):
+        sim.advance(-0.01)
+    with pytest.raises(ValueError, match="takes 12 parameters"):
+        sim.controller_parameters = np.zeros(3)
+    with pytest.raises(ValueError, match="non-negative finite"):
+        FrictionField(-0.1)
+    with pytest.raises(ValueError, match="overlap"):
+        FrictionField(0.5, ((0.0, 1.0, 0.1), (0.5, 2.0, 0.2)))
+    with pytest.raises(ValueError, match="x_start < x_end"):
+        FrictionField(0.5, ((1.0, 0.0, 0.1),))
