@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -225,7 +227,7 @@ def test_event_log_uses_only_the_graph_edges(amber, make_pd_simulator):
         q, qd = stance_state(amber, POSTURE)
         sim.reset(q, qd, "left")
         events = run(sim, 1.5)
-        assert all(a.time <= b.time for a, b in zip(events, events[1:], strict=False))
+        assert all(a.time <= b.time for a, b in itertools.pairwise(events))
         edges |= {e.edge for e in events}
     allowed = set(PAPER_EDGES) | FLIGHT_EDGES | {"patch"} | {f"fault:{r}" for r in FAULT_REASONS}
     assert edges <= allowed
