@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from slippery_biped_env.hybrid import Domain, JointPD
 from tests.hybrid.scenarios import POSTURE, energy_balance_error, run, stance_state
@@ -15,25 +16,41 @@ def _spring_energy(sim, kp: float) -> float:
     return 0.5 * kp * float(np.sum((q_stance[3:] - POSTURE) ** 2))
 
 
-@pytest.mark.parametrize("mu", [0.0, 5.0], ids=["frictionless", "sticking"])
-def test_conservative_motion_on_the_stance_foot_conserves_energy(amber, make_pd_simulator, mu):
-    """Joint springs and no damping: T + V + spring energy is constant until the first impact."""
+def _balanced_pitch(amber) -> float:
+    """Torso pitch that puts the centre of mass right above the stance foot."""
+
+    def offset(pitch: float) -> float:
+        q, qd = stance_state(amber, POSTURE, pitch=pitch)
+        terms = amber.evaluate(q, qd)
+        return terms.com[0] - terms.feet["left"].position[0]
+
+    return brentq(offset, -0.3, 0.3)
+
+
+@pytest.mark.parametrize(
+    ("mu", "min_duration"), [(0.0, 0.9), (5.0, 3.0)], ids=["frictionless", "sticking"]
+)
+def test_conservative_motion_on_the_stance_foot_conserves_energy(
+    amber, make_pd_simulator, mu, min_duration
+):
+    """Joint springs and no damping: T + V + spring energy stays constant for seconds.
+
+    Frictionless, the foot slides back and forth (slip reversals, even a hop) until the swing
+    foot lands; sticking, the robot balances for seconds before it starts to slide.
+    """
     kp = 300.0
     sim = make_pd_simulator(kp=kp, kd=0.0, friction=mu)
-    q, qd = stance_state(amber, POSTURE, pitch=-0.08)
+    q, qd = stance_state(amber, POSTURE, pitch=_balanced_pitch(amber))
     sim.reset(q, qd, "left")
-    expected_domain = Domain.STICK if mu > 0 else sim.domain
     initial = sum(sim.energy()) + _spring_energy(sim, kp)
-    worst, duration = 0.0, 0.0
-    while sim.time < 3.0:
-        result = sim.advance(0.01)
-        if result.events:
-            break
-        assert sim.domain is expected_domain
+    worst = 0.0
+    while sim.time < 5.0:
+        events = sim.advance(0.01).events
+        if any(e.is_impact for e in events) or (mu > 0 and events):
+            break  # from here on impacts and friction dissipate
         assert np.max(np.abs(sim.observe().torque)) < 40.0  # unsaturated: the springs are exact
         worst = max(worst, abs(sum(sim.energy()) + _spring_energy(sim, kp) - initial))
-        duration = sim.time
-    assert duration > 0.6
+    assert sim.time > min_duration
     assert worst / abs(initial) < 1e-8
 
 
