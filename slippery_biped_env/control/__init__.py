@@ -1,0 +1,33 @@
+"""HZD control: Bezier virtual constraints, the phase variable, and the reference controllers."""
+
+from slippery_biped_env.control.bezier import (
+    alpha_matrix,
+    bezier,
+    bezier_derivative,
+    bezier_second_derivative,
+)
+from slippery_biped_env.control.controllers import (
+    InputOutputLinearizing,
+    OutputPD,
+    gait_parameter_vector,
+)
+from slippery_biped_env.control.virtual_constraints import (
+    PHASES,
+    OutputTerms,
+    VirtualConstraints,
+    phase_position,
+)
+
+__all__ = [
+    "PHASES",
+    "InputOutputLinearizing",
+    "OutputPD",
+    "OutputTerms",
+    "VirtualConstraints",
+    "alpha_matrix",
+    "bezier",
+    "bezier_derivative",
+    "bezier_second_derivative",
+    "gait_parameter_vector",
+    "phase_position",
+]

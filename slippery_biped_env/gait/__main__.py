@@ -1,0 +1,111 @@
+"""Gait optimisation from the command line.
+
+    python -m slippery_biped_env.gait optimize --family sticky --speed 0.30
+    python -m slippery_biped_env.gait library --family sticky
+    python -m slippery_biped_env.gait show sticky-0.30
+
+``optimize`` solves one gait from a cold start (IPOPT prints its iterations), analyses its
+stability in the hybrid simulator and writes it as JSON. ``library`` rebuilds the shipped gaits of
+a family at the paper's speeds, one file at a time, so an interrupted run keeps what it finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from slippery_biped_env.gait.gait import Gait
+from slippery_biped_env.gait.library import LIBRARY_DIR, PAPER_SPEEDS_MPS, load_gait
+from slippery_biped_env.gait.poincare import analyse_gait
+from slippery_biped_env.gait.problem import GaitProblem
+from slippery_biped_env.gait.solve import GaitOptimizationError, solve_gait
+
+FAMILIES = ("sticky",)
+
+
+def problem_for(family: str, speed: float, mu: float | None, intervals: int) -> GaitProblem:
+    if family == "sticky":
+        return GaitProblem.sticky(speed, design_mu=1.0 if mu is None else mu, intervals=intervals)
+    raise ValueError(f"unknown gait family {family!r}: choose one of {FAMILIES}")
+
+
+def optimise(problem: GaitProblem, *, verbose: bool, analyse: bool) -> Gait:
+    gait = solve_gait(problem, verbose=verbose)
+    if analyse:
+        gait.analysis["stability"] = analyse_gait(gait)
+    return gait
+
+
+def summary(gait: Gait) -> str:
+    domains = [d.value for d in gait.domains]
+    solver = gait.solver
+    lines = [
+        f"{gait.name}: {gait.family}, domains {domains}, {gait.impact} impact",
+        f"  speed {gait.speed_mps} m/s, step {gait.step_length_m:.4f} m"
+        f" in {gait.step_duration_s:.4f} s, design mu {gait.design_mu}",
+        f"  cost int u^T u dt = {gait.cost:.4f}, MCOT+ of the orbit {gait.mcot_plus:.5f}",
+        f"  solver: {solver.get('return_status')} in {solver.get('iterations')} iterations,"
+        f" {solver.get('solve_time_s')} s",
+    ]
+    stability = gait.analysis.get("stability")
+    if stability:
+        for name in ("io", "pd"):
+            result = stability[name]
+            lines.append(
+                f"  {name}: max |multiplier| {result['max_multiplier']:.4f},"
+                f" step {result['step_duration_s']:.4f} s,"
+                f" peak cone usage {result['peak_cone_usage']:.4f}"
+            )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m slippery_biped_env.gait", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    one = commands.add_parser("optimize", help="solve one gait from a cold start")
+    one.add_argument("--family", choices=FAMILIES, default="sticky")
+    one.add_argument("--speed", type=float, required=True, help="target average speed, m/s")
+    one.add_argument("--mu", type=float, default=None, help="design friction coefficient")
+    one.add_argument("--intervals", type=int, default=32, help="collocation intervals per phase")
+    one.add_argument("--output", type=Path, default=None, help="gait file (default NAME.json)")
+    one.add_argument("--no-analysis", action="store_true", help="skip the stability analysis")
+    one.add_argument("--quiet", action="store_true", help="do not print IPOPT's iterations")
+    many = commands.add_parser("library", help="rebuild the shipped gaits of a family")
+    many.add_argument("--family", choices=FAMILIES, default="sticky")
+    many.add_argument("--intervals", type=int, default=32)
+    many.add_argument("--output-dir", type=Path, default=LIBRARY_DIR)
+    show = commands.add_parser("show", help="print a gait's summary")
+    show.add_argument("gait", help="a shipped gait's name or a gait file")
+    args = parser.parse_args(argv)
+
+    try:
+        if args.command == "show":
+            print(summary(load_gait(args.gait)))
+        elif args.command == "optimize":
+            if not args.speed > 0:
+                parser.error(f"--speed must be positive, not {args.speed}")
+            problem = problem_for(args.family, args.speed, args.mu, args.intervals)
+            gait = optimise(problem, verbose=not args.quiet, analyse=not args.no_analysis)
+            path = gait.save(args.output or Path(f"{gait.name}.json"))
+            print(summary(gait))
+            print(f"saved {path}")
+        else:
+            for speed in tqdm(PAPER_SPEEDS_MPS, desc=f"{args.family} gaits", unit="gait"):
+                problem = problem_for(args.family, speed, None, args.intervals)
+                gait = optimise(problem, verbose=False, analyse=True)
+                gait.save(args.output_dir / f"{gait.name}.json")
+                tqdm.write(summary(gait))
+    except (ValueError, GaitOptimizationError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: gaits finished so far are saved", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

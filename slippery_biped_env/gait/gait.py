@@ -1,0 +1,284 @@
+"""A solved gait as plain data: the :class:`Gait` object and its JSON file format.
+
+Gaits ship with the package as JSON (never pickle): anyone can read, diff and validate them, and
+loading one from an untrusted source runs no code. A file holds the virtual-constraint parameters
+(alpha, p0, p1), the domain sequence, design friction and speed, the collocated orbit, the cost and
+solver statistics, and the stability analysis of the orbit in the hybrid simulator.
+
+States are in MuJoCo dof order with the model's first leg (``stance_leg``) in stance.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from slippery_biped_env.hybrid import Domain
+
+__all__ = ["FORMAT", "Gait", "GaitFileError", "OrbitPhase"]
+
+FORMAT = "slippery_biped_env.gait"
+FORMAT_VERSION = 1
+
+
+class GaitFileError(ValueError):
+    """A gait file that is not valid: the message names the problem."""
+
+
+@dataclass(frozen=True)
+class OrbitPhase:
+    """The collocated orbit over one contact domain: node times and values (one row a node)."""
+
+    domain: Domain
+    time: np.ndarray  # (K,), s from the start of the step
+    q: np.ndarray  # (K, n)
+    qd: np.ndarray  # (K, n)
+    u: np.ndarray  # (K, m), N m, MuJoCo actuator order
+    force: np.ndarray  # (K, 2), (lambda_x, lambda_z) at the stance foot, N
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A periodic walking gait: HZD parameters plus the orbit they came from."""
+
+    name: str
+    family: str
+    robot: str
+    stance_leg: str
+    speed_mps: float
+    design_mu: float
+    impact: str
+    phase_variable: str
+    epsilon: float
+    alpha: np.ndarray  # (4, 5) Bezier coefficients, outputs (sk, sh, nsh, nsk)
+    p0: float  # m, phase position at the start of the step
+    p1: float  # m, ... at its end
+    step_length_m: float
+    step_duration_s: float
+    orbit: tuple[OrbitPhase, ...]
+    post_impact: tuple[np.ndarray, np.ndarray]  # (q, qd) at the start of the step
+    pre_impact: tuple[np.ndarray, np.ndarray]  # (q, qd) just before the closing impact
+    impulse: np.ndarray  # (Lambda_x, Lambda_z) of the closing impact, N s
+    cost: float  # int u^T u dt over one step, N^2 m^2 s
+    solver: dict[str, Any] = field(default_factory=dict)
+    analysis: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def domains(self) -> tuple[Domain, ...]:
+        return tuple(phase.domain for phase in self.orbit)
+
+    @property
+    def mcot_plus(self) -> float:
+        """Positive mechanical cost of transport of the orbit: positive motor work / (m g L).
+
+        Needs ``analysis["total_mass_kg"]`` and the joint velocities of the orbit; integrated by
+        the trapezoidal rule on the collocation nodes.
+        """
+        mass, gravity = self.analysis["total_mass_kg"], self.analysis["gravity_mps2"]
+        actuated = np.asarray(self.analysis["actuated_dofs_mujoco"], dtype=int)
+        work = 0.0
+        for phase in self.orbit:
+            power = np.maximum(phase.u * phase.qd[:, actuated], 0.0).sum(axis=1)
+            work += float(np.trapezoid(power, phase.time))
+        return work / (mass * gravity * self.step_length_m)
+
+    def controller_gait(self) -> tuple[np.ndarray, float, float]:
+        """(alpha, p0, p1): what the HZD controllers take."""
+        return self.alpha.copy(), self.p0, self.p1
+
+    # ----------------------------------------------------------------- files
+
+    def to_dict(self) -> dict[str, Any]:
+        data = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            **{
+                key: value
+                for key, value in asdict(self).items()
+                if key not in ("orbit", "post_impact", "pre_impact", "alpha", "impulse")
+            },
+            "alpha": self.alpha.tolist(),
+            "impulse": self.impulse.tolist(),
+            "post_impact": {"q": self.post_impact[0].tolist(), "qd": self.post_impact[1].tolist()},
+            "pre_impact": {"q": self.pre_impact[0].tolist(), "qd": self.pre_impact[1].tolist()},
+            "orbit": [
+                {
+                    "domain": phase.domain.value,
+                    "time": phase.time.tolist(),
+                    "q": phase.q.tolist(),
+                    "qd": phase.qd.tolist(),
+                    "u": phase.u.tolist(),
+                    "force": phase.force.tolist(),
+                }
+                for phase in self.orbit
+            ],
+        }
+        return _plain(data)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the gait as JSON, atomically (a crash never leaves half a file)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
+        with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
+            f.write(text + "\n")
+            temporary = Path(f.name)
+        temporary.chmod(0o644)
+        os.replace(temporary, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Gait:
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise GaitFileError(f"no gait file at {path}") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise GaitFileError(f"{path} is not valid JSON: {error}") from None
+        return cls.from_dict(data, source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "gait data") -> Gait:
+        reader = _Reader(data, source)
+        if reader.get("format", str) != FORMAT:
+            raise GaitFileError(f"{source}: 'format' must be {FORMAT!r}")
+        if reader.get("version", int) != FORMAT_VERSION:
+            raise GaitFileError(
+                f"{source}: unsupported version (this package reads {FORMAT_VERSION})"
+            )
+        n = len(reader.array("post_impact.q", 1))
+        orbit = tuple(
+            OrbitPhase(
+                domain=reader.domain(f"orbit[{i}].domain"),
+                time=reader.array(f"orbit[{i}].time", 1),
+                q=reader.array(f"orbit[{i}].q", 2, columns=n),
+                qd=reader.array(f"orbit[{i}].qd", 2, columns=n),
+                u=reader.array(f"orbit[{i}].u", 2),
+                force=reader.array(f"orbit[{i}].force", 2, columns=2),
+            )
+            for i in range(len(reader.get("orbit", list)))
+        )
+        if not orbit:
+            raise GaitFileError(f"{source}: 'orbit' has no phases")
+        alpha = reader.array("alpha", 2)
+        if alpha.shape != (4, 5):
+            raise GaitFileError(f"{source}: 'alpha' must be 4 x 5, not {alpha.shape}")
+        p0, p1 = reader.number("p0"), reader.number("p1")
+        if p0 == p1:
+            raise GaitFileError(f"{source}: 'p0' and 'p1' must differ")
+        return cls(
+            name=reader.get("name", str),
+            family=reader.get("family", str),
+            robot=reader.get("robot", str),
+            stance_leg=reader.get("stance_leg", str),
+            speed_mps=reader.number("speed_mps", positive=True),
+            design_mu=reader.number("design_mu", positive=True),
+            impact=reader.choice("impact", ("stick", "slip")),
+            phase_variable=reader.choice("phase_variable", ("linear", "exact")),
+            epsilon=reader.number("epsilon", positive=True),
+            alpha=alpha,
+            p0=p0,
+            p1=p1,
+            step_length_m=reader.number("step_length_m", positive=True),
+            step_duration_s=reader.number("step_duration_s", positive=True),
+            orbit=orbit,
+            post_impact=(
+                reader.array("post_impact.q", 1, columns=n),
+                reader.array("post_impact.qd", 1, columns=n),
+            ),
+            pre_impact=(
+                reader.array("pre_impact.q", 1, columns=n),
+                reader.array("pre_impact.qd", 1, columns=n),
+            ),
+            impulse=reader.array("impulse", 1, columns=2),
+            cost=reader.number("cost"),
+            solver=reader.get("solver", dict),
+            analysis=reader.get("analysis", dict),
+        )
+
+
+def _plain(value: Any) -> Any:
+    """JSON-ready: numpy scalars and arrays to Python, enums to their values."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Domain):
+        return value.value
+    return value
+
+
+class _Reader:
+    """Typed access to a parsed gait file, with errors that name the offending field."""
+
+    def __init__(self, data: Any, source: str):
+        if not isinstance(data, dict):
+            raise GaitFileError(f"{source}: a gait file holds a JSON object")
+        self.data, self.source = data, source
+
+    def _lookup(self, key: str) -> Any:
+        value: Any = self.data
+        for part in key.replace("]", "").replace("[", ".").split("."):
+            try:
+                value = value[int(part)] if isinstance(value, list) else value[part]
+            except (KeyError, IndexError, ValueError, TypeError):
+                raise GaitFileError(f"{self.source}: missing field {key!r}") from None
+        return value
+
+    def get(self, key: str, kind: type) -> Any:
+        value = self._lookup(key)
+        if not isinstance(value, kind) or (isinstance(value, bool) and kind is int):
+            raise GaitFileError(f"{self.source}: field {key!r} must be a {kind.__name__}")
+        return value
+
+    def number(self, key: str, *, positive: bool = False) -> float:
+        value = self._lookup(key)
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
+            raise GaitFileError(f"{self.source}: field {key!r} must be a finite number")
+        if positive and value <= 0:
+            raise GaitFileError(f"{self.source}: field {key!r} must be positive")
+        return float(value)
+
+    def choice(self, key: str, options: tuple[str, ...]) -> str:
+        value = self.get(key, str)
+        if value not in options:
+            raise GaitFileError(f"{self.source}: field {key!r} must be one of {options}")
+        return value
+
+    def domain(self, key: str) -> Domain:
+        value = self.get(key, str)
+        try:
+            return Domain(value)
+        except ValueError:
+            names = [d.value for d in Domain]
+            raise GaitFileError(f"{self.source}: field {key!r} must be one of {names}") from None
+
+    def array(self, key: str, ndim: int, *, columns: int | None = None) -> np.ndarray:
+        value = self._lookup(key)
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise GaitFileError(f"{self.source}: field {key!r} must be numeric") from None
+        if array.ndim != ndim or array.size == 0:
+            raise GaitFileError(f"{self.source}: field {key!r} must be a {ndim}-d array")
+        if columns is not None and array.shape[-1] != columns:
+            raise GaitFileError(f"{self.source}: field {key!r} needs {columns} columns")
+        if not np.isfinite(array).all():
+            raise GaitFileError(f"{self.source}: field {key!r} holds non-finite numbers")
+        return array

@@ -1,0 +1,145 @@
+"""A cold-start initial guess for the gait optimiser: no stored solution needed.
+
+Three postures are found by inverse kinematics: the start of the step (hip half a step behind the
+stance foot, swing foot a full step behind, both on the ground), mid-step (hip over the stance
+foot, swing foot lifted) and the end (the mirror of the start). They are joined by a quadratic in
+the phase, which gives velocities and accelerations; forces carry the weight, torques start at
+zero, and alpha is the least-squares Bezier fit of the actuated joints along the guess.
+"""
+
+from __future__ import annotations
+
+from math import comb
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import least_squares
+
+from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.gait.problem import GaitProblem
+
+__all__ = ["initial_guess", "posture"]
+
+
+def posture(
+    biped: BipedDynamics,
+    stance_leg: str,
+    hip: tuple[float, float],
+    swing_foot: tuple[float, float],
+    pitch: float,
+    pitch_dof: int,
+) -> np.ndarray:
+    """q (MuJoCo order) with the stance foot at the origin, the stance hip at ``hip`` and the
+    swing foot at ``swing_foot`` (x, z in m), torso pitch fixed, knees bent forward."""
+    swing_leg = next(leg for leg in biped.leg_names if leg != stance_leg)
+    free = [d for d in range(biped.n) if d != pitch_dof]
+    start = np.zeros(biped.n)
+    for leg in biped.tree.legs:
+        start[list(leg.dofs)] = 0.3  # bent knees pick the forward-knee branch
+        start[leg.dofs[0]] = 0.0
+    start[pitch_dof] = pitch
+    hip_of = _hip_function(biped, stance_leg)
+
+    def residual(values: np.ndarray) -> np.ndarray:
+        q = start.copy()
+        q[free] = values
+        feet = biped.evaluate(q, np.zeros(biped.n)).feet
+        return np.concatenate(
+            [
+                feet[stance_leg].position,
+                feet[swing_leg].position - swing_foot,
+                np.asarray(hip_of(q)).ravel() - hip,
+            ]
+        )
+
+    solution = least_squares(residual, start[free], xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    if np.max(np.abs(solution.fun)) > 1e-8:
+        raise ValueError(f"no posture puts the hip at {hip} and the swing foot at {swing_foot}")
+    q = start.copy()
+    q[free] = solution.x
+    return q
+
+
+def _hip_function(biped: BipedDynamics, leg: str) -> ca.Function:
+    """The leg's hip position as a function of q (it exists as an expression only)."""
+    return ca.Function("hip", [biped.symbolic.q], [biped.symbolic.feet[leg].hip_position])
+
+
+def _bernstein(tau: np.ndarray, degree: int = 4) -> np.ndarray:
+    return np.stack(
+        [comb(degree, k) * tau**k * (1 - tau) ** (degree - k) for k in range(degree + 1)], axis=1
+    )
+
+
+def initial_guess(
+    problem: GaitProblem,
+    biped: BipedDynamics,
+    *,
+    stance_leg: str,
+    pitch_dof: int,
+    actuated_dofs: np.ndarray,
+    relabel: np.ndarray,
+    phase_position,
+    step_duration_s: float = 0.5,
+    hip_height_fraction: float = 0.94,
+) -> dict[str, object]:
+    """Node values for every phase of ``problem`` (see ``HermiteSimpson.set_initial``)."""
+    leg_length = _leg_length(biped, stance_leg)
+    step = problem.speed_mps * step_duration_s
+    height = hip_height_fraction * np.sqrt(leg_length**2 - (step / 2) ** 2)
+    lean = 0.05
+    start = posture(biped, stance_leg, (-step / 2, height), (-step, 0.0), lean, pitch_dof)
+    middle = posture(
+        biped, stance_leg, (0.0, height), (0.0, 1.5 * problem.clearance_m), lean, pitch_dof
+    )
+    end = posture(biped, stance_leg, (step / 2, height), (step, 0.0), lean, pitch_dof)
+
+    def along(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, dq/dt, d2q/dt2 on the quadratic through the three postures (columns = times)."""
+        t = tau[None, :]
+        weights = ((1 - t) * (1 - 2 * t), 4 * t * (1 - t), t * (2 * t - 1))
+        slopes = (4 * t - 3, 4 - 8 * t, 4 * t - 1)
+        curvature = (4.0, -8.0, 4.0)
+        points = (start[:, None], middle[:, None], end[:, None])
+        q = sum(w * p for w, p in zip(weights, points, strict=True))
+        qd = sum(w * p for w, p in zip(slopes, points, strict=True)) / step_duration_s
+        qdd = sum(c * p for c, p in zip(curvature, points, strict=True)) / step_duration_s**2
+        return q, qd + np.zeros_like(q), qdd + np.zeros_like(q)
+
+    total_intervals = sum(phase.intervals for phase in problem.phases)
+    weight = biped.tree.total_mass * -biped.tree.gravity[1]
+    guess: dict[str, Any] = {"q": [], "qd": [], "qdd": [], "u": [], "force": [], "durations": []}
+    tau_start = 0.0
+    for phase in problem.phases:
+        share = phase.intervals / total_intervals
+        tau = tau_start + share * np.linspace(0.0, 1.0, 2 * phase.intervals + 1)
+        q, qd, qdd = along(tau)
+        guess["q"].append(q)
+        guess["qd"].append(qd)
+        guess["qdd"].append(qdd)
+        guess["u"].append(np.zeros((len(actuated_dofs), tau.size)))
+        guess["force"].append(np.vstack([np.zeros(tau.size), np.full(tau.size, weight)]))
+        guess["durations"].append(share * step_duration_s)
+        tau_start += share
+
+    samples = np.linspace(0.0, 1.0, 41)
+    q_samples, _, _ = along(samples)
+    alpha, *_ = np.linalg.lstsq(_bernstein(samples), q_samples[list(actuated_dofs)].T, rcond=None)
+    _, qd_start, _ = along(np.array([0.0]))
+    inverse = np.argsort(relabel)
+    guess.update(
+        alpha=alpha.T,
+        p0=float(phase_position(start)),
+        p1=float(phase_position(end)),
+        qd_plus=qd_start[:, 0][inverse],
+        impulse=np.array([0.0, 1.0]),
+    )
+    return guess
+
+
+def _leg_length(biped: BipedDynamics, leg: str) -> float:
+    """Hip-to-foot distance with the leg straight (all angles zero)."""
+    q = np.zeros(biped.n)
+    foot = biped.evaluate(q, q).feet[leg].position
+    return float(np.linalg.norm(foot - np.asarray(_hip_function(biped, leg)(q)).ravel()))

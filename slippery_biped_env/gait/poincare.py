@@ -1,0 +1,246 @@
+"""Periodic-orbit stability of a gait in the hybrid simulator: the Poincare map's multipliers.
+
+The Poincare section is the instant before touchdown (SPEC: a start that is valid on ground of any
+friction, since the impact law is applied under the simulator's own mu). A point of the section is
+a pre-impact state with the stance foot at rest at the origin and the swing foot on the ground. It
+is charted by nine numbers, in stance order: the pitch, the stance knee and hip and the swing knee
+(``phi, q_sk, q_sh, q_nsk``; the swing hip follows from "swing foot on the ground") and the five
+angular velocities (the base's linear velocities follow from "stance foot at rest").
+
+``P`` maps a chart point to the next step's: apply the impact, simulate the closed loop until the
+next touchdown, relabel. Its fixed point is found by Newton's method with a finite-difference
+Jacobian; the eigenvalues of that Jacobian at the fixed point are the orbit's multipliers, and the
+orbit is exponentially stable when all lie inside the unit circle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import newton
+
+from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.hybrid import HybridSimulator
+
+__all__ = ["PoincareMap", "StabilityResult"]
+
+#: Stance-order angles that chart the section (phi, q_sk, q_sh, q_nsk); q_nsh is solved for.
+_FREE_ANGLES = [2, 3, 4, 6]
+_SOLVED_ANGLE = 5
+
+
+class StepFailed(RuntimeError):
+    """The closed loop did not reach the next touchdown cleanly (a fault or a timeout)."""
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    """Fixed point, multipliers and per-step figures of the simulated periodic orbit."""
+
+    fixed_point: np.ndarray  # chart coordinates (9,)
+    pre_impact_q: np.ndarray  # MuJoCo order, the model's first leg in stance
+    pre_impact_qd: np.ndarray
+    multipliers: np.ndarray  # complex, sorted by modulus, largest first
+    newton_iterations: int
+    residual: float  # |P(x*) - x*|
+    step_duration_s: float
+    step_length_m: float
+    peak_cone_usage: float  # max |lambda_x| / lambda_z over the step
+    positive_work_j: float  # per step
+    slip_distance_m: float  # per step
+    edges: tuple[str, ...]  # the events of one step, the closing impact last
+
+    @property
+    def max_multiplier(self) -> float:
+        return float(np.max(np.abs(self.multipliers)))
+
+    @property
+    def stable(self) -> bool:
+        return self.max_multiplier < 1.0
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "fixed_point": self.fixed_point.tolist(),
+            "pre_impact_q": self.pre_impact_q.tolist(),
+            "pre_impact_qd": self.pre_impact_qd.tolist(),
+            "multipliers": [[float(z.real), float(z.imag)] for z in self.multipliers],
+            "max_multiplier": self.max_multiplier,
+            "newton_iterations": self.newton_iterations,
+            "residual": self.residual,
+            "step_duration_s": self.step_duration_s,
+            "step_length_m": self.step_length_m,
+            "peak_cone_usage": self.peak_cone_usage,
+            "positive_work_j": self.positive_work_j,
+            "slip_distance_m": self.slip_distance_m,
+            "edges": list(self.edges),
+        }
+
+
+class PoincareMap:
+    """The step-to-step map of a simulator whose controller already holds the gait."""
+
+    def __init__(self, simulator: HybridSimulator, *, max_step_s: float = 3.0):
+        self.sim = simulator
+        self.biped: BipedDynamics = simulator.biped
+        self.max_step_s = max_step_s
+        first = self.biped.leg_names[0]
+        self.labelling = self.biped.labellings[first]
+        n_base = self.biped.n - len(self.labelling.actuator_order)
+        if n_base != 3:
+            raise ValueError("the Poincare chart assumes a planar base (x, z, pitch)")
+        self._swing_hip = 0.0  # where the next swing-hip search starts
+
+    # ----------------------------------------------------------------- chart
+
+    def chart(self, q: np.ndarray, qd: np.ndarray, stance_leg: str) -> np.ndarray:
+        """Chart coordinates of a pre-impact state (MuJoCo order) with ``stance_leg`` down."""
+        labelling = self.biped.labellings[stance_leg]
+        q_s, qd_s = labelling.to_stance(q), labelling.to_stance(qd)
+        return np.concatenate([q_s[_FREE_ANGLES], qd_s[2:]])
+
+    def state(self, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pre-impact state (first leg in stance) of a chart point."""
+        biped, labelling = self.biped, self.labelling
+        q_s = np.zeros(biped.n)
+        q_s[_FREE_ANGLES] = point[: len(_FREE_ANGLES)]
+        stance, swing = labelling.stance_leg, labelling.swing_leg
+
+        def placed(swing_hip: float) -> np.ndarray:
+            q_s[_SOLVED_ANGLE] = swing_hip
+            q = labelling.to_mujoco(q_s)
+            q[:2] = 0.0
+            q[:2] = -biped.evaluate(q, np.zeros(biped.n)).feet[stance].position
+            return q
+
+        def swing_height(swing_hip: float) -> float:
+            q = placed(swing_hip)
+            return float(biped.evaluate(q, np.zeros(biped.n)).feet[swing].position[1])
+
+        # Solved by a secant search from the last solution: the swing leg is close to vertical
+        # at touchdown, so the foot's height has a second root on the far side of its arc.
+        hip = float(newton(swing_height, self._swing_hip, tol=1e-15, maxiter=50))
+        if abs(swing_height(hip)) > 1e-12:
+            raise StepFailed(f"no swing-hip angle puts the swing foot on the ground near {hip}")
+        self._swing_hip = hip
+        q = placed(hip)
+        qd_s = np.zeros(biped.n)
+        qd_s[2:] = point[len(_FREE_ANGLES) :]
+        qd = labelling.to_mujoco(qd_s)
+        jacobian = biped.evaluate(q, qd).feet[stance].jacobian
+        qd[:2] = 0.0
+        qd[:2] = np.linalg.solve(jacobian[:, :2], -jacobian @ qd)
+        return q, qd
+
+    # ----------------------------------------------------------------- the map
+
+    def step(self, point: np.ndarray, *, sample_forces: bool = False) -> tuple[np.ndarray, dict]:
+        """P(point) and what happened during the step."""
+        sim = self.sim
+        q, qd = self.state(point)
+        sim.reset_at_touchdown(q, qd, self.labelling.stance_leg)
+        if sim.fault is not None:
+            raise StepFailed(str(sim.fault))
+        start_x = float(sim.foot_position(sim.stance_leg)[0])
+        edges = [e.edge for e in sim.events]
+        peak = 0.0
+        while sim.time < self.max_step_s:
+            result = sim.advance(0.002 if sample_forces else 0.01)
+            if result.fault is not None:
+                raise StepFailed(str(result.fault))
+            if sample_forces and sim.domain.kind != "flight":
+                force_x, force_z = sim.observe().contact_force
+                peak = max(peak, abs(force_x) / force_z)
+            for event in result.events:
+                edges.append(event.edge)
+                if event.is_impact:
+                    totals = sim.totals
+                    end_foot = self.biped.evaluate(event.q_before, event.qd_before)
+                    info = {
+                        "time": event.time,
+                        "step_length": float(end_foot.feet[sim.stance_leg].position[0] - start_x),
+                        "peak_cone_usage": peak,
+                        "positive_work": totals["positive_work"],
+                        "slip_distance": totals["slip_distance"],
+                        "edges": tuple(edges),
+                        "pre_impact": (event.q_before, event.qd_before),
+                    }
+                    return self.chart(event.q_before, event.qd_before, event.stance_before), info
+        raise StepFailed(f"no touchdown within {self.max_step_s} s")
+
+    def jacobian(self, point: np.ndarray, step: float = 1e-6) -> np.ndarray:
+        """dP/dpoint by central differences."""
+        columns = []
+        for i in range(point.size):
+            delta = np.zeros(point.size)
+            delta[i] = step
+            forward, _ = self.step(point + delta)
+            backward, _ = self.step(point - delta)
+            columns.append((forward - backward) / (2 * step))
+        return np.column_stack(columns)
+
+    def analyse(
+        self, q: np.ndarray, qd: np.ndarray, *, tolerance: float = 1e-9, max_iterations: int = 12
+    ) -> StabilityResult:
+        """Newton's method for the fixed point from a pre-impact guess, then the multipliers."""
+        point = self.chart(q, qd, self.labelling.stance_leg)
+        self._swing_hip = float(self.labelling.to_stance(q)[_SOLVED_ANGLE])
+        iteration = 0
+        for iteration in range(1, max_iterations + 1):  # noqa: B007 (reported below)
+            image, _ = self.step(point)
+            residual = image - point
+            jacobian = self.jacobian(point)
+            if np.max(np.abs(residual)) < tolerance:
+                break
+            point = point - np.linalg.solve(jacobian - np.eye(point.size), residual)
+        image, info = self.step(point, sample_forces=True)
+        multipliers = np.linalg.eigvals(jacobian)
+        multipliers = multipliers[np.argsort(-np.abs(multipliers))]
+        q_star, qd_star = self.state(point)
+        return StabilityResult(
+            fixed_point=point,
+            pre_impact_q=q_star,
+            pre_impact_qd=qd_star,
+            multipliers=multipliers,
+            newton_iterations=iteration,
+            residual=float(np.max(np.abs(image - point))),
+            step_duration_s=float(info["time"]),
+            step_length_m=float(info["step_length"]),
+            peak_cone_usage=float(info["peak_cone_usage"]),
+            positive_work_j=float(info["positive_work"]),
+            slip_distance_m=float(info["slip_distance"]),
+            edges=info["edges"],
+        )
+
+
+def analyse_gait(
+    gait,
+    *,
+    biped: BipedDynamics | None = None,
+    mu: float | None = None,
+    pd_gains: tuple[float, float] = (600.0, 40.0),
+) -> dict[str, object]:
+    """Stability of ``gait`` under the IO-linearising and the PD controller, at ``mu``.
+
+    Returns the JSON-ready record stored in ``gait.analysis["stability"]``: per controller the
+    fixed point, multipliers and step figures, plus the peak friction-cone usage of the collocated
+    orbit (the friction below which a sticky gait must slip).
+    """
+    from slippery_biped_env.control import InputOutputLinearizing, OutputPD
+
+    biped = biped if biped is not None else BipedDynamics.from_robot(gait.robot)
+    mu = gait.design_mu if mu is None else mu
+    alpha, p0, p1 = gait.controller_gait()
+    controllers = {
+        "io": InputOutputLinearizing(
+            alpha, p0, p1, epsilon=gait.epsilon, phase=gait.phase_variable
+        ),
+        "pd": OutputPD(alpha, p0, p1, *pd_gains, phase=gait.phase_variable),
+    }
+    record: dict[str, object] = {"mu": mu, "pd_gains": list(pd_gains)}
+    for name, controller in controllers.items():
+        simulator = HybridSimulator(biped, controller, friction=mu, tolerance=1e-11)
+        record[name] = PoincareMap(simulator).analyse(*gait.pre_impact).as_dict()
+    forces = np.concatenate([phase.force for phase in gait.orbit])
+    record["orbit_peak_cone_usage"] = float(np.max(np.abs(forces[:, 0]) / forces[:, 1]))
+    return record

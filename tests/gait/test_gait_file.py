@@ -1,0 +1,93 @@
+"""The gait file format, the library's names, and the optimiser's command line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from slippery_biped_env.gait import Gait, GaitFileError, gait_path, load_gait
+
+
+@pytest.fixture(scope="module")
+def gait() -> Gait:
+    return load_gait("sticky-0.30")
+
+
+def test_round_trip_is_exact(gait, tmp_path):
+    again = Gait.load(gait.save(tmp_path / "copy.json"))
+    assert again.to_dict() == gait.to_dict()
+    np.testing.assert_array_equal(again.alpha, gait.alpha)
+    assert again.domains == gait.domains
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d.pop("alpha"), "missing field 'alpha'"),
+        (lambda d: d.update(alpha=[[1, 2], [3, 4]]), "'alpha' must be 4 x 5"),
+        (lambda d: d.update(speed_mps=-0.3), "'speed_mps' must be positive"),
+        (lambda d: d.update(format="pickle"), "'format' must be"),
+        (lambda d: d["orbit"][0].update(domain="skating"), "orbit\\[0\\].domain"),
+        (lambda d: d["orbit"][0]["q"][0].__setitem__(0, "x"), "orbit\\[0\\].q' must be numeric"),
+        (lambda d: d.update(impact="bounce"), "'impact' must be one of"),
+    ],
+)
+def test_malformed_files_are_named(gait, tmp_path, change, message):
+    data = gait.to_dict()
+    change(data)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(GaitFileError, match=message):
+        Gait.load(path)
+
+
+def test_not_json_and_missing_files_are_named(tmp_path):
+    path = tmp_path / "broken.json"
+    path.write_text("{not json")
+    with pytest.raises(GaitFileError, match="not valid JSON"):
+        Gait.load(path)
+    with pytest.raises(GaitFileError, match="no gait file"):
+        Gait.load(tmp_path / "absent.json")
+
+
+def test_unknown_gait_names_list_the_available_ones():
+    with pytest.raises(ValueError, match="unknown gait 'sticky-9.99'.*sticky-0.30"):
+        gait_path("sticky-9.99")
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "slippery_biped_env.gait", *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
+
+
+def test_command_line_optimises_and_saves_a_gait(tmp_path):
+    output = tmp_path / "gait.json"
+    result = _cli(
+        "optimize",
+        "--family",
+        "sticky",
+        "--speed",
+        "0.30",
+        "--intervals",
+        "10",
+        "--no-analysis",
+        "--output",
+        str(output),
+    )
+    assert result.returncode == 0, result.stderr
+    assert "iter" in result.stdout and "objective" in result.stdout  # IPOPT's progress
+    saved = Gait.load(output)
+    assert saved.speed_mps == 0.30 and saved.solver["intervals"] == [10]
+    shown = _cli("show", str(output))
+    assert shown.returncode == 0 and "sticky-0.30" in shown.stdout
+
+
+def test_command_line_rejects_bad_arguments():
+    result = _cli("optimize", "--family", "sticky", "--speed", "-1")
+    assert result.returncode == 2 and "--speed must be positive" in result.stderr
+    result = _cli("show", "no-such-gait")
+    assert result.returncode == 2 and "unknown gait" in result.stderr
