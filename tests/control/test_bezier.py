@@ -1,4 +1,4 @@
-"""Bezier polynomials: derivatives against finite differences, endpoint identities, CasADi parity."""
+"""Bezier polynomials: derivatives against finite differences, endpoints, CasADi parity."""
 
 from __future__ import annotations
 

@@ -55,7 +55,7 @@ def test_not_json_and_missing_files_are_named(tmp_path):
 
 
 def test_unknown_gait_names_list_the_available_ones():
-    with pytest.raises(ValueError, match="unknown gait 'sticky-9.99'.*sticky-0.30"):
+    with pytest.raises(ValueError, match=r"unknown gait .sticky-9.99.*sticky-0.30"):
         gait_path("sticky-9.99")
 
 
