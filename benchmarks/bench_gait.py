@@ -2,7 +2,8 @@
 
 Each solve builds the collocation NLP, generates its initial guess and runs IPOPT (MUMPS) from
 scratch, exactly as ``python -m slippery_biped_env.gait optimize`` does (stability analysis not
-included). Target for ``sticky-0.30``: under 10 s on a 2-core machine.
+included). Targets on a 2-core machine: ``sticky-0.30`` under 10 s; ``slippery-0.30`` under 60 s,
+aiming for 15 s.
 
 Run: ``python benchmarks/bench_gait.py [--repeats 3] [--intervals 32]``.
 """
@@ -14,9 +15,14 @@ import statistics
 import time
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.gait import GaitProblem, solve_gait
+from slippery_biped_env.gait import solve_gait
+from slippery_biped_env.gait.library import shipped_problem
 
-PROBLEMS = {"sticky-0.30": lambda intervals: GaitProblem.sticky(0.30, intervals=intervals)}
+#: The benchmarked gaits, solved on the shipped mesh (slip phases get half the intervals).
+PROBLEMS = {
+    "sticky-0.30": lambda intervals: shipped_problem("sticky", 0.30, intervals=intervals),
+    "slippery-0.30": lambda intervals: shipped_problem("slippery", 0.30, intervals=intervals),
+}
 
 
 def main() -> None:

@@ -3,10 +3,12 @@
     python -m slippery_biped_env.gait optimize --family sticky --speed 0.30
     python -m slippery_biped_env.gait library --family sticky
     python -m slippery_biped_env.gait show sticky-0.30
+    python -m slippery_biped_env.gait reproduce --output-dir results/reproduction
 
 ``optimize`` solves one gait from a cold start (IPOPT prints its iterations), analyses its
 stability in the hybrid simulator and writes it as JSON. ``library`` rebuilds the shipped gaits of
 a family at the paper's speeds, one file at a time, so an interrupted run keeps what it finished.
+``reproduce`` checks the paper's claims in simulation and writes the table (markdown and JSON).
 """
 
 from __future__ import annotations
@@ -18,18 +20,17 @@ from pathlib import Path
 from tqdm import tqdm
 
 from slippery_biped_env.gait.gait import Gait
-from slippery_biped_env.gait.library import LIBRARY_DIR, PAPER_SPEEDS_MPS, load_gait
+from slippery_biped_env.gait.library import (
+    FAMILIES,
+    LIBRARY_DIR,
+    PAPER_SPEEDS_MPS,
+    load_gait,
+    shipped_problem,
+)
 from slippery_biped_env.gait.poincare import analyse_gait
 from slippery_biped_env.gait.problem import GaitProblem
+from slippery_biped_env.gait.reproduction import reproduce
 from slippery_biped_env.gait.solve import GaitOptimizationError, solve_gait
-
-FAMILIES = ("sticky",)
-
-
-def problem_for(family: str, speed: float, mu: float | None, intervals: int) -> GaitProblem:
-    if family == "sticky":
-        return GaitProblem.sticky(speed, design_mu=1.0 if mu is None else mu, intervals=intervals)
-    raise ValueError(f"unknown gait family {family!r}: choose one of {FAMILIES}")
 
 
 def optimise(problem: GaitProblem, *, verbose: bool, analyse: bool) -> Gait:
@@ -54,6 +55,9 @@ def summary(gait: Gait) -> str:
     if stability:
         for name in ("io", "pd"):
             result = stability[name]
+            if not result.get("converged", True):
+                lines.append(f"  {name}: no stable fixed point found ({result['error']})")
+                continue
             lines.append(
                 f"  {name}: max |multiplier| {result['max_multiplier']:.4f},"
                 f" step {result['step_duration_s']:.4f} s,"
@@ -69,32 +73,48 @@ def main(argv: list[str] | None = None) -> int:
     one.add_argument("--family", choices=FAMILIES, default="sticky")
     one.add_argument("--speed", type=float, required=True, help="target average speed, m/s")
     one.add_argument("--mu", type=float, default=None, help="design friction coefficient")
-    one.add_argument("--intervals", type=int, default=32, help="collocation intervals per phase")
+    one.add_argument(
+        "--intervals", type=int, default=32, help="collocation intervals (slip phases get half)"
+    )
     one.add_argument("--output", type=Path, default=None, help="gait file (default NAME.json)")
     one.add_argument("--no-analysis", action="store_true", help="skip the stability analysis")
     one.add_argument("--quiet", action="store_true", help="do not print IPOPT's iterations")
     many = commands.add_parser("library", help="rebuild the shipped gaits of a family")
     many.add_argument("--family", choices=FAMILIES, default="sticky")
-    many.add_argument("--intervals", type=int, default=32)
+    many.add_argument("--intervals", type=int, default=32, help="as for optimize")
     many.add_argument("--output-dir", type=Path, default=LIBRARY_DIR)
     show = commands.add_parser("show", help="print a gait's summary")
     show.add_argument("gait", help="a shipped gait's name or a gait file")
+    claims = commands.add_parser("reproduce", help="check the paper's claims in simulation")
+    claims.add_argument("--speed", type=float, default=0.30, choices=PAPER_SPEEDS_MPS)
+    claims.add_argument("--steps", type=int, default=30, help="steps each walking trial must take")
+    claims.add_argument("--controller", choices=("io", "pd"), default="io")
+    claims.add_argument("--output-dir", type=Path, default=Path("results/reproduction"))
     args = parser.parse_args(argv)
 
     try:
         if args.command == "show":
             print(summary(load_gait(args.gait)))
+        elif args.command == "reproduce":
+            if args.steps < 2:
+                parser.error(f"--steps must be at least 2, not {args.steps}")
+            table = reproduce(speed=args.speed, steps=args.steps, controller=args.controller)
+            markdown, data = table.save(args.output_dir)
+            print(table.markdown())
+            print(f"saved {markdown} and {data}")
+            if not table.all_hold:
+                print("some claims do not hold in simulation: see the table", file=sys.stderr)
         elif args.command == "optimize":
             if not args.speed > 0:
                 parser.error(f"--speed must be positive, not {args.speed}")
-            problem = problem_for(args.family, args.speed, args.mu, args.intervals)
+            problem = shipped_problem(args.family, args.speed, args.mu, args.intervals)
             gait = optimise(problem, verbose=not args.quiet, analyse=not args.no_analysis)
             path = gait.save(args.output or Path(f"{gait.name}.json"))
             print(summary(gait))
             print(f"saved {path}")
         else:
             for speed in tqdm(PAPER_SPEEDS_MPS, desc=f"{args.family} gaits", unit="gait"):
-                problem = problem_for(args.family, speed, None, args.intervals)
+                problem = shipped_problem(args.family, speed, None, args.intervals)
                 gait = optimise(problem, verbose=False, analyse=True)
                 gait.save(args.output_dir / f"{gait.name}.json")
                 tqdm.write(summary(gait))

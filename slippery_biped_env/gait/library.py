@@ -5,13 +5,41 @@ from __future__ import annotations
 from pathlib import Path
 
 from slippery_biped_env.gait.gait import Gait
+from slippery_biped_env.gait.problem import GaitProblem
 
-__all__ = ["LIBRARY_DIR", "PAPER_SPEEDS_MPS", "available_gaits", "gait_path", "load_gait"]
+__all__ = [
+    "FAMILIES",
+    "LIBRARY_DIR",
+    "PAPER_SPEEDS_MPS",
+    "available_gaits",
+    "gait_path",
+    "load_gait",
+    "shipped_problem",
+]
 
 LIBRARY_DIR = Path(__file__).resolve().parent / "library"
 
 #: The treadmill speeds of the paper's experiments.
 PAPER_SPEEDS_MPS = (0.26, 0.30, 0.38, 0.42)
+
+#: The gait families that ship, one gait per paper speed each.
+FAMILIES = ("sticky", "slippery")
+
+
+def shipped_problem(
+    family: str, speed: float, mu: float | None = None, intervals: int = 32
+) -> GaitProblem:
+    """The problem a shipped gait solves: sticky (design mu 1.0) or slippery (design mu 0.1,
+    3 cm slip per step; its slip phase gets half the intervals of the stick phase)."""
+    if family == "sticky":
+        return GaitProblem.sticky(speed, design_mu=1.0 if mu is None else mu, intervals=intervals)
+    if family == "slippery":
+        return GaitProblem.slippery(
+            speed,
+            design_mu=0.1 if mu is None else mu,
+            intervals=(max(2, intervals // 2), intervals),
+        )
+    raise ValueError(f"unknown gait family {family!r}: choose one of {FAMILIES}")
 
 
 def available_gaits() -> list[str]:

@@ -23,7 +23,7 @@ from scipy.optimize import newton
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import HybridSimulator
 
-__all__ = ["PoincareMap", "StabilityResult"]
+__all__ = ["PoincareMap", "StabilityResult", "StepFailed", "analyse_gait"]
 
 #: Stance-order angles that chart the section (phi, q_sk, q_sh, q_nsk); q_nsh is solved for.
 _FREE_ANGLES = [2, 3, 4, 6]
@@ -138,7 +138,10 @@ class PoincareMap:
         """P(point) and what happened during the step."""
         sim = self.sim
         q, qd = self.state(point)
-        sim.reset_at_touchdown(q, qd, self.labelling.stance_leg)
+        try:
+            sim.reset_at_touchdown(q, qd, self.labelling.stance_leg)
+        except ValueError as error:  # the chart point is not a touchdown state
+            raise StepFailed(str(error)) from None
         if sim.fault is not None:
             raise StepFailed(str(sim.fault))
         start_x = float(sim.foot_position(sim.stance_leg)[0])
@@ -185,7 +188,6 @@ class PoincareMap:
         """Newton's method for the fixed point from a pre-impact guess, then the multipliers."""
         point = self.chart(q, qd, self.labelling.stance_leg)
         self._swing_hip = float(self.labelling.to_stance(q)[_SOLVED_ANGLE])
-        iteration = 0
         for iteration in range(1, max_iterations + 1):  # noqa: B007 (reported below)
             image, _ = self.step(point)
             residual = image - point
@@ -193,6 +195,8 @@ class PoincareMap:
             if np.max(np.abs(residual)) < tolerance:
                 break
             point = point - np.linalg.solve(jacobian - np.eye(point.size), residual)
+        else:
+            raise StepFailed(f"Newton's method did not converge in {max_iterations} iterations")
         image, info = self.step(point, sample_forces=True)
         multipliers = np.linalg.eigvals(jacobian)
         multipliers = multipliers[np.argsort(-np.abs(multipliers))]
@@ -240,7 +244,12 @@ def analyse_gait(
     record: dict[str, object] = {"mu": mu, "pd_gains": list(pd_gains)}
     for name, controller in controllers.items():
         simulator = HybridSimulator(biped, controller, friction=mu, tolerance=1e-11)
-        record[name] = PoincareMap(simulator).analyse(*gait.pre_impact).as_dict()
+        try:
+            result = PoincareMap(simulator).analyse(*gait.pre_impact)
+        except (StepFailed, np.linalg.LinAlgError) as error:
+            record[name] = {"converged": False, "error": str(error)}
+        else:
+            record[name] = {"converged": True, **result.as_dict()}
     forces = np.concatenate([phase.force for phase in gait.orbit])
     record["orbit_peak_cone_usage"] = float(np.max(np.abs(forces[:, 0]) / forces[:, 1]))
     return record

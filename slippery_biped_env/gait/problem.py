@@ -58,6 +58,7 @@ class GaitProblem:
     min_normal_force_n: float = 20.0
     min_liftoff_speed_mps: float = 0.05  # old stance foot leaving the ground after the impact
     min_touchdown_speed_mps: float = 0.05  # swing foot moving down at touchdown
+    stick_cone_margin: float = 0.0  # stick phases keep |lambda_x| <= (1 - margin) mu lambda_z
     slip_distance_m: float | None = None
     min_slip_speed_mps: float = 0.0
     name: str = field(default="")
@@ -95,6 +96,37 @@ class GaitProblem:
             impact="stick",
             design_mu=design_mu,
             **kwargs,
+        )
+
+    @classmethod
+    def slippery(
+        cls,
+        speed_mps: float,
+        *,
+        design_mu: float = 0.1,
+        slip_distance_m: float = 0.03,
+        intervals: tuple[int, int] = (12, 24),
+        **kwargs,
+    ) -> GaitProblem:
+        """The paper's gait: slipping impact, forward slip, then stick until the next impact.
+
+        The stance foot slides ``slip_distance_m`` forward at the start of every step; left free
+        the optimum slides only millimetres (the slip phase shrinks to its shortest), so the
+        paper's ~3 cm is imposed. The stick phase keeps a 10 % margin inside the friction cone, so
+        that the designed sequence (``I:0->s``, ``s->0``) does not pick up extra slips.
+        """
+        slip, stick = intervals
+        return cls(
+            family="slippery",
+            speed_mps=speed_mps,
+            phases=(
+                Phase(Domain.SLIP_FORWARD, slip, 0.02, 0.6),
+                Phase(Domain.STICK, stick, 0.1, 1.2),
+            ),
+            impact="slip",
+            design_mu=design_mu,
+            slip_distance_m=slip_distance_m,
+            **{"stick_cone_margin": 0.1, **kwargs},
         )
 
     def with_intervals(self, intervals: int) -> GaitProblem:

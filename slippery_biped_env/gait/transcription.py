@@ -200,8 +200,25 @@ class HermiteSimpson:
                 following = self.phases[index + 1]
                 opti.subject_to(phase.q[:, -1] == following.q[:, 0])
                 opti.subject_to(phase.qd[:, -1] == following.qd[:, 0])
+            if phase.domain.kind == "slip":
+                self._slip_phase_ends(phase)
         self._boundary_constraints(mu)
         opti.minimize(cost)
+
+    def _slip_phase_ends(self, phase: PhaseVariables) -> None:
+        """C4 at the slip -> stick switch: zero slip velocity; and the slip distance, if set."""
+        ends = [
+            self.node_terms(
+                phase.q[:, i], phase.qd[:, i], phase.qdd[:, i], phase.u[:, i], phase.force[:, i]
+            )
+            for i in (0, -1)
+        ]
+        (_, _, _, start_position, _, _), (_, _, end_velocity, end_position, _, _) = ends
+        self.opti.subject_to(end_velocity[0] == 0)
+        if self.problem.slip_distance_m is not None:
+            sigma = phase.domain.slip_direction
+            distance = sigma * (end_position[0] - start_position[0])
+            self.opti.subject_to(distance == self.problem.slip_distance_m)
 
     def _collocation(self, phase: PhaseVariables, intervals: int) -> ca.MX:
         """Hermite-Simpson defects of one phase; returns its integral of u^T u."""
@@ -235,7 +252,8 @@ class HermiteSimpson:
         opti.subject_to(problem.min_normal_force_n <= force_z.T)
         if phase.domain is Domain.STICK:
             opti.subject_to(ca.vec(foot_acc) == 0)
-            opti.subject_to(opti.bounded(-mu * force_z.T, force_x.T, mu * force_z.T))
+            usable = (1 - problem.stick_cone_margin) * mu
+            opti.subject_to(opti.bounded(-usable * force_z.T, force_x.T, usable * force_z.T))
         else:
             sigma = phase.domain.slip_direction
             opti.subject_to(foot_acc[1, :].T == 0)

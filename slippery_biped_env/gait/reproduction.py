@@ -1,0 +1,335 @@
+"""The paper's claims, checked in simulation and tabulated next to the paper's numbers.
+
+Ma, Or and Ames report (Section III.B and the experiments): the conventional sticky gait falls on
+a lubricated surface; the slippery gait, which plans a slipping impact and ~3 cm of stance-foot
+slip, walks there and on dry ground, where it converges within 20-30 steps to a new gait with a
+higher MCOT+ (0.001 -> 0.0024, 2.4x) and a harder impact. :func:`reproduce` runs exactly those
+experiments in the hybrid simulator with the shipped gaits and the IO-linearising controller (the
+paper's simulation controller), plus a friction sweep, and returns a table that states for each
+claim whether it holds. Our robot parameters differ slightly from the paper's, so the numbers
+differ too; the qualitative claims are what must hold, and the table says so when one does not.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from slippery_biped_env.control import InputOutputLinearizing, OutputPD
+from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.gait.gait import Gait
+from slippery_biped_env.gait.library import load_gait
+from slippery_biped_env.gait.poincare import PoincareMap
+from slippery_biped_env.hybrid import FrictionField, HybridSimulator
+
+__all__ = ["PAPER", "Reproduction", "StepRecord", "Walk", "reproduce", "walk"]
+
+#: The paper's simulation numbers (Section III.B).
+PAPER: dict[str, Any] = {
+    "slip_per_step_m": 0.03,
+    "mcot_slippery": 0.001,
+    "mcot_sticky_ground": 0.0024,
+    "mcot_ratio": 2.4,
+    "convergence_steps": "20-30",
+    "impact_slippery": {"pre": (0.371, -0.237), "post": (0.251, 0.0), "energy": (3.00, 2.63)},
+    "impact_sticky_ground": {"pre": (0.563, -0.359), "post": (0.0, 0.0), "energy": (6.87, 5.84)},
+}
+
+FALL_HEIGHT_M = 0.6  # centre of mass below this at a touchdown: fallen
+MAX_STEP_S = 3.0  # no touchdown within this: stuck or fallen
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One step, closed by its touchdown."""
+
+    time: float  # s, touchdown
+    edges: tuple[str, ...]  # events of the step, its impact last
+    landing_velocity_pre: tuple[float, float]  # landing foot (x, z) before the impact, m/s
+    landing_velocity_post: tuple[float, float]
+    kinetic_energy_pre: float  # J
+    kinetic_energy_post: float
+    positive_work: float  # J, over the step
+    slip_distance: float  # m, over the step
+    progress: float  # m, stance-foot advance
+    chart: tuple[float, ...]  # Poincare chart of the pre-impact state
+
+
+@dataclass
+class Walk:
+    """A walking trial: the steps taken and how it ended."""
+
+    gait: str
+    mu: float
+    controller: str
+    steps: list[StepRecord] = field(default_factory=list)
+    fell: bool = False
+    reason: str = ""
+
+    @property
+    def walked(self) -> int:
+        return len(self.steps)
+
+    def steady(self, window: int = 10) -> list[StepRecord]:
+        return self.steps[-window:]
+
+    def mcot_plus(self, mass_kg: float, gravity: float, window: int = 10) -> float:
+        """Positive motor work over weight times distance, on the last ``window`` steps."""
+        steps = self.steady(window)
+        distance = sum(s.progress for s in steps)
+        return sum(s.positive_work for s in steps) / (mass_kg * gravity * distance)
+
+    def converged_after(self, tolerance: float = 1e-4) -> int | None:
+        """First step from which consecutive pre-impact states agree to ``tolerance`` (chart)."""
+        if len(self.steps) < 2:
+            return None
+        charts = np.array([s.chart for s in self.steps])
+        change = np.max(np.abs(np.diff(charts, axis=0)), axis=1)
+        for k in range(len(change)):
+            if np.all(change[k:] < tolerance):
+                return k + 2
+        return None
+
+
+def walk(sim: HybridSimulator, gait: Gait, mu: float, steps: int, controller: str = "io") -> Walk:
+    """Start ``gait`` just before touchdown on ground of friction ``mu`` and walk ``steps``."""
+    sim.friction = FrictionField.of(mu)
+    result = Walk(gait=gait.name, mu=mu, controller=controller)
+    chart = PoincareMap(sim)
+    sim.reset_at_touchdown(*gait.pre_impact, gait.stance_leg)
+    if sim.fault is not None:
+        result.fell, result.reason = True, sim.fault.reason
+        return result
+    biped = sim.biped
+    last_time, last_totals = 0.0, sim.totals
+    last_foot = float(sim.foot_position(sim.stance_leg)[0])
+    edges: list[str] = [e.edge for e in sim.events]
+    while result.walked < steps:
+        outcome = sim.advance(0.01)
+        if outcome.fault is not None:
+            result.fell, result.reason = True, outcome.fault.reason
+            return result
+        if sim.time - last_time > MAX_STEP_S:
+            result.fell, result.reason = True, "no touchdown"
+            return result
+        for event in outcome.events:
+            edges.append(event.edge)
+            if not event.is_impact:
+                continue
+            before = biped.evaluate(event.q_before, event.qd_before)
+            after = biped.evaluate(event.q_after, event.qd_after)
+            if before.com[1] < FALL_HEIGHT_M:
+                result.fell, result.reason = True, "centre of mass too low"
+                return result
+            totals = sim.totals
+            foot = float(after.feet[event.stance_after].position[0])
+            result.steps.append(
+                StepRecord(
+                    time=event.time,
+                    edges=tuple(edges),
+                    landing_velocity_pre=tuple(before.feet[event.stance_after].velocity),
+                    landing_velocity_post=tuple(after.feet[event.stance_after].velocity),
+                    kinetic_energy_pre=event.kinetic_energy_before,
+                    kinetic_energy_post=event.kinetic_energy_after,
+                    positive_work=totals["positive_work"] - last_totals["positive_work"],
+                    slip_distance=totals["slip_distance"] - last_totals["slip_distance"],
+                    progress=foot - last_foot,
+                    chart=tuple(chart.chart(event.q_before, event.qd_before, event.stance_before)),
+                )
+            )
+            last_time, last_totals, last_foot, edges = event.time, totals, foot, []
+    return result
+
+
+@dataclass
+class Reproduction:
+    """The claims table: one row per claim, with the paper's value, ours, and a verdict."""
+
+    rows: list[dict[str, str]]
+    walks: list[Walk]
+    settings: dict[str, object]
+
+    @property
+    def all_hold(self) -> bool:
+        return all(row["holds"] in ("yes", "n/a") for row in self.rows)
+
+    def markdown(self) -> str:
+        header = "| claim | paper | simulation | holds |\n|---|---|---|---|\n"
+        body = "".join(
+            f"| {r['claim']} | {r['paper']} | {r['simulation']} | {r['holds']} |\n"
+            for r in self.rows
+        )
+        settings = ", ".join(f"{k} = {v}" for k, v in self.settings.items())
+        return f"# The paper's claims in simulation\n\n{settings}\n\n{header}{body}"
+
+    def save(self, directory: str | Path) -> tuple[Path, Path]:
+        """Write ``reproduction.md`` and ``reproduction.json`` atomically."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        data = {
+            "settings": self.settings,
+            "rows": self.rows,
+            "walks": [
+                {
+                    **{k: v for k, v in asdict(w).items() if k != "steps"},
+                    "steps": [asdict(s) for s in w.steps],
+                }
+                for w in self.walks
+            ],
+        }
+        paths = (directory / "reproduction.md", directory / "reproduction.json")
+        for path, text in zip(paths, (self.markdown(), json.dumps(data, indent=1)), strict=True):
+            _write_atomically(path, text)
+        return paths
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
+        f.write(text)
+    os.replace(f.name, path)
+
+
+def _pair(values: tuple[float, float]) -> str:
+    return f"({values[0]:.3f}, {values[1]:.3f})"
+
+
+def reproduce(
+    *,
+    speed: float = 0.30,
+    steps: int = 30,
+    sweep: tuple[float, ...] = (0.05, 0.08, 0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0),
+    controller: str = "io",
+    progress: bool = True,
+) -> Reproduction:
+    """Run the experiments and build the claims table (see the module docstring)."""
+    sticky, slippery = load_gait(f"sticky-{speed:.2f}"), load_gait(f"slippery-{speed:.2f}")
+    design_mu, dry_mu = slippery.design_mu, 1.0
+    biped = BipedDynamics.from_robot(slippery.robot)
+    simulator, feedback = _simulator(biped, slippery, controller)
+    mass, gravity = biped.tree.total_mass, -biped.tree.gravity[1]
+    trials = [(sticky, design_mu), (slippery, design_mu), (slippery, dry_mu)]
+    trials += [(gait, mu) for mu in sweep for gait in (sticky, slippery)]
+    walks: dict[tuple[str, float], Walk] = {}
+    for gait, mu in tqdm(trials, desc="walking trials", unit="trial", disable=not progress):
+        if (gait.name, mu) not in walks:
+            simulator.controller_parameters = feedback.parameters_for(*gait.controller_gait())
+            walks[(gait.name, mu)] = walk(simulator, gait, mu, steps, controller)
+    sticky_slippery = walks[(sticky.name, design_mu)]
+    on_ice = walks[(slippery.name, design_mu)]
+    on_dry = walks[(slippery.name, dry_mu)]
+
+    rows: list[dict[str, str]] = []
+
+    def row(claim: str, paper: str, simulation: str, holds: bool | None) -> None:
+        verdict = "n/a" if holds is None else ("yes" if holds else "NO")
+        rows.append({"claim": claim, "paper": paper, "simulation": simulation, "holds": verdict})
+
+    row(
+        f"sticky gait on slippery ground (mu = {design_mu}) falls",
+        "falls",
+        f"falls after {sticky_slippery.walked} steps ({sticky_slippery.reason})"
+        if sticky_slippery.fell
+        else f"walks {sticky_slippery.walked} steps",
+        sticky_slippery.fell,
+    )
+    for trial, ground in ((on_ice, "slippery"), (on_dry, "sticky")):
+        row(
+            f"slippery gait walks on {ground} ground (mu = {trial.mu})",
+            "walks",
+            f"{trial.walked}/{steps} steps" + (f", fell: {trial.reason}" if trial.fell else ""),
+            not trial.fell,
+        )
+    if on_ice.fell or on_dry.fell:
+        return Reproduction(rows, list(walks.values()), _settings(speed, steps, controller))
+    converged = on_dry.converged_after()
+    row(
+        "on sticky ground it converges to a new periodic gait after",
+        "20-30 steps",
+        f"{converged} steps" if converged else f"not within {steps} steps",
+        None if converged is None else converged <= steps,
+    )
+    slip = float(np.mean([s.slip_distance for s in on_ice.steady()]))
+    row(
+        "stance-foot slip per step (slippery ground)",
+        "3 cm",
+        f"{100 * slip:.2f} cm",
+        0.01 <= slip <= 0.06,
+    )
+    mcot_ice = on_ice.mcot_plus(mass, gravity)
+    mcot_dry = on_dry.mcot_plus(mass, gravity)
+    row("MCOT+ of the slippery gait on slippery ground", "0.001", f"{mcot_ice:.4f}", None)
+    row("MCOT+ of the same controller on sticky ground", "0.0024", f"{mcot_dry:.4f}", None)
+    row(
+        "slipping is cheaper: MCOT+ sticky ground / slippery ground",
+        "2.4",
+        f"{mcot_dry / mcot_ice:.2f}",
+        mcot_dry > mcot_ice,
+    )
+    for trial, key, label in (
+        (on_ice, "impact_slippery", "slippery"),
+        (on_dry, "impact_sticky_ground", "sticky"),
+    ):
+        step = trial.steps[-1]
+        paper = PAPER[key]
+        row(
+            f"landing-foot velocity pre -> post impact, {label} ground (m/s)",
+            f"{_pair(paper['pre'])} -> {_pair(paper['post'])}",
+            f"{_pair(step.landing_velocity_pre)} -> {_pair(step.landing_velocity_post)}",
+            None,
+        )
+        row(
+            f"kinetic energy pre -> post impact, {label} ground (J)",
+            f"{paper['energy'][0]:.2f} -> {paper['energy'][1]:.2f}",
+            f"{step.kinetic_energy_pre:.2f} -> {step.kinetic_energy_post:.2f}",
+            None,
+        )
+    loss_ice = on_ice.steps[-1].kinetic_energy_pre - on_ice.steps[-1].kinetic_energy_post
+    loss_dry = on_dry.steps[-1].kinetic_energy_pre - on_dry.steps[-1].kinetic_energy_post
+    row(
+        "the slipping impact is softer (kinetic energy lost, J)",
+        "0.37 vs 1.03",
+        f"{loss_ice:.3f} vs {loss_dry:.3f}",
+        loss_ice < loss_dry,
+    )
+    for gait in (sticky, slippery):
+        walking = [mu for mu in sweep if not walks[(gait.name, mu)].fell]
+        row(
+            f"friction range where {gait.name} walks {steps} steps",
+            "sticky: dry only; slippery: all surfaces",
+            _ranges(walking, sweep),
+            None,
+        )
+    return Reproduction(rows, list(walks.values()), _settings(speed, steps, controller))
+
+
+def _ranges(walking: list[float], sweep: tuple[float, ...]) -> str:
+    if not walking:
+        return "none of " + ", ".join(f"{m:g}" for m in sweep)
+    return "mu in {" + ", ".join(f"{m:g}" for m in walking) + "}"
+
+
+def _settings(speed: float, steps: int, controller: str) -> dict[str, object]:
+    return {"speed_mps": speed, "steps": steps, "controller": controller}
+
+
+def _simulator(
+    biped: BipedDynamics, gait: Gait, controller: str
+) -> tuple[HybridSimulator, InputOutputLinearizing | OutputPD]:
+    alpha, p0, p1 = gait.controller_gait()
+    feedback: InputOutputLinearizing | OutputPD
+    if controller == "io":
+        feedback = InputOutputLinearizing(
+            alpha, p0, p1, epsilon=gait.epsilon, phase=gait.phase_variable
+        )
+    elif controller == "pd":
+        feedback = OutputPD(alpha, p0, p1, phase=gait.phase_variable)
+    else:
+        raise ValueError(f"unknown controller {controller!r}: choose 'io' or 'pd'")
+    return HybridSimulator(biped, feedback, friction=1.0), feedback
