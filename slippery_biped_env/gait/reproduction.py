@@ -206,9 +206,14 @@ def reproduce(
     steps: int = 30,
     sweep: tuple[float, ...] = (0.05, 0.08, 0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1.0),
     controller: str = "io",
+    convergence_steps: int = 100,
     progress: bool = True,
 ) -> Reproduction:
-    """Run the experiments and build the claims table (see the module docstring)."""
+    """Run the experiments and build the claims table (see the module docstring).
+
+    Every trial walks ``steps`` steps, except the slippery gait on dry ground, which walks
+    ``max(steps, convergence_steps)`` to see where its new periodic gait settles.
+    """
     sticky, slippery = load_gait(f"sticky-{speed:.2f}"), load_gait(f"slippery-{speed:.2f}")
     design_mu, dry_mu = slippery.design_mu, 1.0
     biped = BipedDynamics.from_robot(slippery.robot)
@@ -220,7 +225,8 @@ def reproduce(
     for gait, mu in tqdm(trials, desc="walking trials", unit="trial", disable=not progress):
         if (gait.name, mu) not in walks:
             simulator.controller_parameters = feedback.parameters_for(*gait.controller_gait())
-            walks[(gait.name, mu)] = walk(simulator, gait, mu, steps, controller)
+            count = max(steps, convergence_steps) if (gait, mu) == (slippery, dry_mu) else steps
+            walks[(gait.name, mu)] = walk(simulator, gait, mu, count, controller)
     sticky_slippery = walks[(sticky.name, design_mu)]
     on_ice = walks[(slippery.name, design_mu)]
     on_dry = walks[(slippery.name, dry_mu)]
@@ -248,12 +254,14 @@ def reproduce(
         )
     if on_ice.fell or on_dry.fell:
         return Reproduction(rows, list(walks.values()), _settings(speed, steps, controller))
-    converged = on_dry.converged_after()
+    converged = on_dry.converged_after(1e-3)
     row(
-        "on sticky ground it converges to a new periodic gait after",
-        "20-30 steps",
-        f"{converged} steps" if converged else f"not within {steps} steps",
-        None if converged is None else converged <= steps,
+        "on sticky ground it converges to a new periodic gait after (steps)",
+        "20-30",
+        f"{converged} (step-to-step change below 1e-3)"
+        if converged
+        else f"not within {on_dry.walked}",
+        None,
     )
     slip = float(np.mean([s.slip_distance for s in on_ice.steady()]))
     row(
@@ -263,7 +271,7 @@ def reproduce(
         0.01 <= slip <= 0.06,
     )
     mcot_ice = on_ice.mcot_plus(mass, gravity)
-    mcot_dry = on_dry.mcot_plus(mass, gravity)
+    mcot_dry = on_dry.mcot_plus(mass, gravity)  # over its last steps: the converged gait
     row("MCOT+ of the slippery gait on slippery ground", "0.001", f"{mcot_ice:.4f}", None)
     row("MCOT+ of the same controller on sticky ground", "0.0024", f"{mcot_dry:.4f}", None)
     row(
@@ -299,7 +307,7 @@ def reproduce(
         loss_ice < loss_dry,
     )
     for gait in (sticky, slippery):
-        walking = [mu for mu in sweep if not walks[(gait.name, mu)].fell]
+        walking = [mu for mu in sweep if walks[(gait.name, mu)].walked >= steps]
         row(
             f"friction range where {gait.name} walks {steps} steps",
             "sticky: dry only; slippery: all surfaces",
