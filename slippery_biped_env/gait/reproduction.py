@@ -249,7 +249,9 @@ def reproduce(
         row(
             f"slippery gait walks on {ground} ground (mu = {trial.mu})",
             "walks",
-            f"{trial.walked}/{steps} steps" + (f", fell: {trial.reason}" if trial.fell else ""),
+            f"fell after {trial.walked} steps ({trial.reason})"
+            if trial.fell
+            else f"walked {trial.walked} steps",
             not trial.fell,
         )
     if on_ice.fell or on_dry.fell:
