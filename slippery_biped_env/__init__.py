@@ -1,9 +1,12 @@
 """slippery_biped_env: bipedal walking on slippery ground (Ma, Or and Ames, AMBER-3M).
 
 Layout, dependencies pointing one way: ``model`` (MJCF robots) -> ``dynamics`` (symbolic rigid-body
-model, compiled evaluation) -> ``hybrid`` (stick/slip simulator) -> ``control`` -> ``gait`` ->
-``envs``.
+model, compiled evaluation) -> ``hybrid`` (stick/slip simulator) -> ``control`` (HZD controllers)
+-> ``gait`` (optimiser, library, stability) -> ``envs`` (``SlipperyBiped-v0``, registered on
+import).
 """
+
+from slippery_biped_env import envs as _envs  # noqa: F401  (registers SlipperyBiped-v0)
 
 __version__ = "0.1.0"
 __all__ = ["__version__"]

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+
+# Rendering tests run headless: MuJoCo picks its GL backend when it is first imported.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 import pytest

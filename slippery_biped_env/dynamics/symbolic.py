@@ -96,12 +96,23 @@ class SymbolicDynamics:
         self.B: np.ndarray = np.array(tree.actuation)
         self.total_mass: float = tree.total_mass
         self.com: ca.SX = com_sum / self.total_mass
+        #: World position (x, z) of each body's frame origin and its pitch angle, by body name.
+        self.body_positions: dict[str, ca.SX] = {
+            body.name: origin for body, origin in zip(tree.bodies, frames.origins, strict=True)
+        }
+        self.body_angles: dict[str, ca.SX] = {
+            body.name: angle for body, angle in zip(tree.bodies, frames.angles, strict=True)
+        }
         self.feet: dict[str, FootKinematics] = {
             leg.name: self._foot(
                 frames, leg.body, leg.foot_offset, leg.dofs[0] if leg.dofs else None
             )
             for leg in tree.legs
         }
+
+    def point(self, body: str, offset: tuple[float, float]) -> ca.SX:
+        """World (x, z) of a point fixed in ``body`` at ``offset`` (body frame, m)."""
+        return self.body_positions[body] + planar_rotation(self.body_angles[body]) @ ca.DM(offset)
 
     @property
     def energy(self) -> ca.SX:

@@ -93,6 +93,10 @@ class PoincareMap:
 
     # ----------------------------------------------------------------- chart
 
+    def search_near(self, q: np.ndarray) -> None:
+        """Start the swing-hip search of :meth:`state` at this pre-impact state (first leg)."""
+        self._swing_hip = float(self.labelling.to_stance(q)[_SOLVED_ANGLE])
+
     def chart(self, q: np.ndarray, qd: np.ndarray, stance_leg: str) -> np.ndarray:
         """Chart coordinates of a pre-impact state (MuJoCo order) with ``stance_leg`` down."""
         labelling = self.biped.labellings[stance_leg]
@@ -187,7 +191,7 @@ class PoincareMap:
     ) -> StabilityResult:
         """Newton's method for the fixed point from a pre-impact guess, then the multipliers."""
         point = self.chart(q, qd, self.labelling.stance_leg)
-        self._swing_hip = float(self.labelling.to_stance(q)[_SOLVED_ANGLE])
+        self.search_near(q)
         for iteration in range(1, max_iterations + 1):  # noqa: B007 (reported below)
             image, _ = self.step(point)
             residual = image - point

@@ -303,6 +303,9 @@ class HybridSimulator:
     def _begin(self, q: np.ndarray, qd: np.ndarray, stance_leg: str, time: float) -> None:
         self._x = np.concatenate([q, qd, np.zeros(len(ACCOUNTS))])
         self._time = float(time)
+        self._h = self.max_substep  # a run must not depend on the step size of the last one
+        self._held = np.zeros(self._m)
+        self._boundary = _FAR
         self._stance = stance_leg
         self._domain = Domain.STICK
         self._impact_loss = 0.0
@@ -359,13 +362,15 @@ class HybridSimulator:
             self._load_inputs(integrate.inputs, self._x, h)
             integrate.evaluate()
             states, guards, errors = integrate.outputs
-            previous = np.column_stack([self._guards, guards[:, :-1]])
-            crossed = (previous > 0) & (guards <= 0)
+            crossed = guards <= 0
+            crossed[:, 0] &= self._guards > 0
+            crossed[:, 1:] &= guards[:, :-1] > 0
             hits = np.flatnonzero(crossed.any(axis=0))
             checked = n_sub if hits.size == 0 else int(hits[0]) + 1
-            worst = float(np.max(errors[0, :checked]))
-            if not np.isfinite(states[:, :checked]).all():
-                worst = math.nan  # the compiled error norm (an fmax) would skip a NaN
+            worst = float(errors[0, :checked].max())
+            # The compiled error norm (an fmax) skips a NaN; a NaN state stays NaN once it appears.
+            if not np.isfinite(states[:, checked - 1]).all():
+                worst = math.nan
             if worst <= 1.0:  # NaN fails this test
                 break
             if h <= self.min_substep:
@@ -383,15 +388,14 @@ class HybridSimulator:
         growth = 5.0 if worst == 0 else min(5.0, 0.9 * worst ** (-0.2))
         limited_by_end = h < self._h  # a short remainder, not the error, set this step
         self._h = min(self.max_substep, max(self._h, h * growth) if limited_by_end else h * growth)
-        times = self._time + h * np.arange(1, n_sub + 1)
         if hits.size == 0:
+            self._record_samples(h, states)
             self._x = states[:, -1].copy()
             self._time += n_sub * h
             self._guards = guards[:, -1].copy()
-            self._record_samples(times, states)
             return
         k = int(hits[0])
-        self._record_samples(times[:k], states[:, :k])
+        self._record_samples(h, states[:, :k])
         start = self._x if k == 0 else states[:, k - 1].copy()
         self._x = start.copy()
         self._time += k * h
@@ -772,6 +776,8 @@ class HybridSimulator:
                 (np.array([self._time]), self._x[:, None].copy(), self._stance, self._domain)
             )
 
-    def _record_samples(self, times: np.ndarray, states: np.ndarray) -> None:
+    def _record_samples(self, h: float, states: np.ndarray) -> None:
+        """Keep the substeps of one call (before the time is advanced past them)."""
         if self.record and states.shape[1]:
-            self._samples.append((times.copy(), states.copy(), self._stance, self._domain))
+            times = self._time + h * np.arange(1, states.shape[1] + 1)
+            self._samples.append((times, states.copy(), self._stance, self._domain))

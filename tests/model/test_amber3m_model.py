@@ -50,7 +50,12 @@ def test_standing_height_and_feet_on_the_ground(model):
     mujoco.mj_forward(model, data)
     torso = _body(model, "torso")
     assert data.xpos[torso][2] + 0.4999 == pytest.approx(1.373, abs=1e-4)
-    np.testing.assert_allclose(data.site_xpos[:, 2], 0.0, atol=1e-12)
+    feet = [
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{s}_foot") for s in ("left", "right")
+    ]
+    np.testing.assert_allclose(data.site_xpos[feet, 2], 0.0, atol=1e-12)
+    top = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "torso_top")
+    assert data.site_xpos[top, 2] == pytest.approx(1.373, abs=1e-4)
 
 
 def test_actuation_and_limits(model):

@@ -55,6 +55,8 @@
       <inertial pos="0 0 0.21483" mass="13.0" diaginertia="0.1940 0.1940 0.1940"/>
       <geom name="torso" type="box" pos="0 0 0.25" size="0.06 0.09 0.25" material="torso"/>
       <geom name="hip_axle" type="cylinder" fromto="0 -0.12 0 0 0.12 0" size="0.03" material="torso"/>
+      <!-- The top of the torso (0.4999 m above the hip): the walking task's torso-on-ground test. -->
+      <site name="torso_top" pos="0 0 0.4999" size="0.015"/>
 
       <body name="left_thigh" pos="0 0 0">
         <joint name="left_hip" class="leg_joint" range="-1.6 1.6"/>

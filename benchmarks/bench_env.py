@@ -1,0 +1,58 @@
+"""Simulated seconds per wall-clock second of SlipperyBiped-v0 against Gymnasium's Walker2d-v5.
+
+``SlipperyBiped-v0`` runs on its defaults (exact hybrid physics, PD reference inside, the slippery
+gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action; Walker2d-v5 with
+random actions. Both run in this process, one after the other, on one core; episodes restart when
+they end. The ratio above 1 means the biped simulates faster than Walker2d. Target: at least 1.
+
+Run: ``python benchmarks/bench_env.py [--seconds 20]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
+
+
+def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tuple[float, int]:
+    """(simulated s per wall s, episodes) over about ``wall_budget_s`` of stepping."""
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    dt = env.unwrapped.control_period if env_id.startswith("Slippery") else env.unwrapped.dt
+    zero = np.zeros(env.action_space.shape)
+    steps, episodes, start = 0, 1, time.perf_counter()
+    while time.perf_counter() - start < wall_budget_s:
+        action = zero if zero_action else env.action_space.sample()
+        _, _, terminated, truncated, _ = env.step(action)
+        steps += 1
+        if terminated or truncated:
+            env.reset()
+            episodes += 1
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps * dt / elapsed, episodes
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=20.0, help="wall time per environment")
+    args = parser.parse_args()
+    biped, biped_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True)
+    walker, walker_episodes = rate("Walker2d-v5", args.seconds, zero_action=False)
+    print(
+        f"SlipperyBiped-v0 (defaults, zero residual): {biped:7.1f} sim-s/s ({biped_episodes} ep.)"
+    )
+    print(
+        f"Walker2d-v5 (random actions):               {walker:7.1f} sim-s/s ({walker_episodes} ep.)"
+    )
+    print(f"ratio SlipperyBiped-v0 / Walker2d-v5: {biped / walker:.2f}")
+
+
+if __name__ == "__main__":
+    main()

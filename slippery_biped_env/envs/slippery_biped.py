@@ -1,0 +1,387 @@
+"""``SlipperyBiped-v0``: AMBER-3M walking on ground of random friction, HZD reference inside."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from slippery_biped_env.control import InputOutputLinearizing, OutputPD
+from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.envs.physics import WalkerPhysics
+from slippery_biped_env.envs.rendering import BipedRenderer
+from slippery_biped_env.envs.task import RewardWeights, WalkingTask
+from slippery_biped_env.gait import PoincareMap, load_gait
+from slippery_biped_env.hybrid import FrictionField, HybridSimulator, PassiveController
+from slippery_biped_env.hybrid.controller import Controller
+
+__all__ = ["INFO_KEYS", "SlipperyBipedEnv"]
+
+#: The info keys every reset and step returns (the ``reward_*`` terms come on top).
+INFO_KEYS = (
+    "x_position",
+    "x_velocity",
+    "domain",
+    "stance_leg",
+    "mu",
+    "events",
+    "contact_force",
+    "torque",
+    "reference_torque",
+    "motor_work",
+    "positive_work",
+    "friction_work",
+    "impact_loss",
+    "energy",
+    "slip_distance",
+    "steps_walked",
+    "mcot_plus",
+    "termination_reason",
+)
+_REWARD_KEYS = ("reward_progress", "reward_survival", "reward_energy")
+#: The env integrates to 1e-8 per step (the simulator's default is 1e-9), which lets the step
+#: grow to 2.5 ms between events: twice the speed, energy still balanced to ~1e-7 J per period.
+_MAX_SUBSTEP_S, _SUBSTEPS_PER_CALL, _TOLERANCE = 2.5e-3, 4, 1e-8
+_ANGLE, _RATE, _SPEED = (-np.pi, np.pi), (-50.0, 50.0), (-10.0, 10.0)
+#: Bounds of the observation (see the table in the class docstring); values are clipped to them.
+_OBSERVATION_BOUNDS = np.array(
+    [(0.0, 2.0), *[_ANGLE] * 5, _SPEED, _SPEED, *[_RATE] * 5, (-2.0, 3.0), (-1.0, 1.0), (0.0, 2.0)]
+)
+
+
+class SlipperyBipedEnv(gym.Env, EzPickle):
+    r"""
+    ## Description
+    AMBER-3M, the planar five-link point-foot biped of Ma, Or and Ames, "Dynamic Walking on
+    Slippery Surfaces", walking on ground whose Coulomb friction coefficient is drawn anew every
+    episode (dry to lubricated), optionally with patches of other friction. The physics is the
+    exact stick/slip hybrid simulator (:mod:`slippery_biped_env.hybrid`): the stance foot sticks or
+    slides according to the friction cone, impacts are sticking or slipping, every event is located
+    in time and reported. Inside the simulator an HZD reference controller tracks a gait from the
+    shipped library (PD on the virtual constraints by default, as on the robot), so with a zero
+    action in the default ``"residual"`` mode the env *is* the reference controller; the agent adds
+    torque on top of it. In ``"torque"`` mode the agent commands the motors alone.
+
+    ## Action Space
+    ``Box(-1, 1, (4,), float32)``, in stance order (the legs swap roles at every step):
+
+    | Num | Action | Min | Max | Unit |
+    |-----|--------|-----|-----|------|
+    | 0 | stance knee | -1 | 1 | ``residual_scale`` N m (residual) or 40 N m (torque) |
+    | 1 | stance hip | -1 | 1 | as above |
+    | 2 | swing hip | -1 | 1 | as above |
+    | 3 | swing knee | -1 | 1 | as above |
+
+    Residual mode applies ``u = u_ref(x) + residual_scale * a``, torque mode ``u = 40 a``; either
+    way torques saturate at +-40 N m. The action is held for ``control_period`` seconds while the
+    reference controller acts continuously. Actions outside [-1, 1] are clipped.
+
+    ## Observation Space
+    ``Box(low, high, (15,), float64)``, 16 with ``observe_friction``; stance order, no absolute
+    x; values are clipped to the bounds:
+
+    | Num | Observation | Min | Max | Unit |
+    |-----|-------------|-----|-----|------|
+    | 0 | hip height | 0 | 2 | m |
+    | 1 | torso pitch (positive leans forward) | -pi | pi | rad |
+    | 2-5 | stance knee, stance hip, swing hip, swing knee angles | -pi | pi | rad |
+    | 6-7 | hip horizontal and vertical velocity | -10 | 10 | m/s |
+    | 8 | torso pitch rate | -50 | 50 | rad/s |
+    | 9-12 | joint angular velocities (same order) | -50 | 50 | rad/s |
+    | 13 | phase variable tau of the gait (0 at touchdown, 1 at the next) | -2 | 3 | 1 |
+    | 14 | stance leg: +1 left, -1 right | -1 | 1 | 1 |
+    | 15 | friction coefficient mu under the stance foot (``observe_friction``) | 0 | 2 | 1 |
+
+    ## Rewards
+    ``reward = reward_progress + reward_survival + reward_energy``, per control period ``dt``:
+
+    - ``reward_progress = progress_reward_weight * dx / (v dt)``, with ``dx`` the hip's forward
+      progress and ``v`` the gait's nominal speed: 1 per period when walking at that speed;
+    - ``reward_survival = survival_reward_weight`` while not terminated;
+    - ``reward_energy = -energy_cost_weight * W+ / (m g v dt)``, ``W+`` the positive motor work of
+      the period: the integrand of MCOT+, the paper's energy measure.
+
+    ``info`` holds the three terms, which sum exactly to the reward.
+
+    ## Starting State
+    The gait's state just before a touchdown, its joint angles and velocities perturbed uniformly
+    by ``reset_noise_scale`` (rad, rad/s) on the Poincare section, on a random stance leg; the
+    impact is then applied under the episode's friction (a sticking impact on dry ground, a
+    slipping one on lubricated ground), so every start is consistent with its own mu.
+
+    ## Episode End
+    ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below 0.55 m),
+    ``torso_pitch`` (beyond 0.6 rad), ``knee_on_ground``, ``torso_on_ground``, ``joint_limit``)
+    or a physics fault (``painleve``, ``zeno``, ``double_support``, ``non_finite``,
+    ``step_underflow``, ``liftoff``). ``truncated`` only by the time limit: 3000 control periods
+    (30 s at the default period, 30 or more walking steps).
+
+    ## Arguments
+    ``gym.make("SlipperyBiped-v0", **kwargs)``:
+
+    | Argument | Default | Meaning |
+    |----------|---------|---------|
+    | ``friction`` | ``(0.1, 1.0)`` | mu, or a (low, high) range drawn uniformly per episode |
+    | ``friction_patches`` | ``None`` | ``(x_start, x_end, mu)`` strips, m from the start foot |
+    | ``gait`` | ``"slippery-0.30"`` | a shipped gait's name or a gait file's path |
+    | ``action_mode`` | ``"residual"`` | ``"residual"`` over the reference, or ``"torque"`` |
+    | ``residual_scale`` | ``10.0`` | N m per unit action in residual mode |
+    | ``reference_controller`` | ``"pd"`` | ``"pd"`` (the robot's) or ``"io"`` (IO-linearising) |
+    | ``pd_gains`` | ``(600.0, 40.0)`` | Kp (N m/rad), Kd (N m s/rad) of the PD reference |
+    | ``io_epsilon`` | ``20.0`` | 1/s, convergence rate of the IO reference |
+    | ``control_period`` | ``0.01`` | s per env step |
+    | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
+    | ``observe_friction`` | ``False`` | append mu to the observation |
+    | ``progress_reward_weight`` | ``1.0`` | weight of ``reward_progress`` |
+    | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
+    | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
+    | ``render_mode`` | ``None`` | ``"human"`` or ``"rgb_array"`` (MuJoCo) |
+    | ``width``, ``height`` | ``480, 360`` | rendered image size, pixels |
+    | ``physics`` | ``"hybrid"`` | the exact hybrid simulator (the MuJoCo backend comes later) |
+
+    ## Version History
+    - v0: first version.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 100}  # noqa: RUF012
+
+    def __init__(
+        self,
+        friction: float | tuple[float, float] = (0.1, 1.0),
+        friction_patches: Sequence[tuple[float, float, float]] | None = None,
+        gait: str = "slippery-0.30",
+        action_mode: str = "residual",
+        residual_scale: float = 10.0,
+        reference_controller: str = "pd",
+        pd_gains: tuple[float, float] = (600.0, 40.0),
+        io_epsilon: float = 20.0,
+        control_period: float = 0.01,
+        reset_noise_scale: float = 0.005,
+        observe_friction: bool = False,
+        progress_reward_weight: float = 1.0,
+        survival_reward_weight: float = 1.0,
+        energy_cost_weight: float = 1.0,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        physics: str = "hybrid",
+    ):
+        EzPickle.__init__(self, **_local_arguments(locals()))
+        self._friction_range = _friction_range(friction)
+        self._patches: tuple[tuple[float, float, float], ...] = tuple(
+            (float(x_start), float(x_end), float(mu))
+            for x_start, x_end, mu in friction_patches or ()
+        )
+        FrictionField.of(self._friction_range[0], self._patches)  # validates the patches
+        if action_mode not in ("residual", "torque"):
+            raise ValueError(f"action_mode must be 'residual' or 'torque', not {action_mode!r}")
+        if reference_controller not in ("pd", "io"):
+            raise ValueError(
+                f"reference_controller must be 'pd' or 'io', not {reference_controller!r}"
+            )
+        if physics != "hybrid":
+            raise ValueError(f"physics={physics!r} is not available: only 'hybrid' (exact) for now")
+        for name, value in (
+            ("residual_scale", residual_scale),
+            ("control_period", control_period),
+            ("io_epsilon", io_epsilon),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, not {value!r}")
+        if not (math.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
+            raise ValueError(f"reset_noise_scale must be >= 0, not {reset_noise_scale!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
+
+        self.gait = load_gait(gait)
+        self.action_mode = action_mode
+        self.residual_scale = float(residual_scale)
+        self.control_period = float(control_period)
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.observe_friction = observe_friction
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_period)}
+
+        biped = BipedDynamics.from_robot(self.gait.robot)
+        alpha, p0, p1 = self.gait.controller_gait()
+        phase = self.gait.phase_variable
+        controller: Controller
+        if action_mode == "torque":
+            controller = PassiveController()
+        elif reference_controller == "pd":
+            controller = OutputPD(alpha, p0, p1, *pd_gains, phase=phase)
+        else:
+            controller = InputOutputLinearizing(alpha, p0, p1, epsilon=io_epsilon, phase=phase)
+        simulator = HybridSimulator(
+            biped,
+            controller,
+            friction=self._friction_range[0],
+            max_substep=_MAX_SUBSTEP_S,
+            substeps_per_call=_SUBSTEPS_PER_CALL,
+            tolerance=_TOLERANCE,
+        )
+        self._physics = WalkerPhysics(simulator, (p0, p1), phase)
+        self._chart = PoincareMap(simulator)
+        self._task = WalkingTask(
+            nominal_speed_mps=self.gait.speed_mps,
+            weights=RewardWeights(
+                progress_reward_weight, survival_reward_weight, energy_cost_weight
+            ),
+        )
+        self._torque_limit = float(np.max(np.abs(biped.torque_limits)))
+        self._weight_n = biped.tree.total_mass * -biped.tree.gravity[1]
+        self._renderer: BipedRenderer | None = None
+        self._render_size = (int(width), int(height))
+
+        low, high = _OBSERVATION_BOUNDS[:, 0], _OBSERVATION_BOUNDS[:, 1]
+        if not observe_friction:
+            low, high = low[:-1], high[:-1]
+        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+        self._observation_low, self._observation_high = low, high
+        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self._mu = self._friction_range[0]
+        self._start_x = 0.0
+        self._steps_walked = 0
+        self._hip_x = 0.0
+
+    # ----------------------------------------------------------------- the Gymnasium API
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        low, high = self._friction_range
+        self._mu = float(self.np_random.uniform(low, high)) if high > low else low
+        sim = self._physics.sim
+        sim.friction = FrictionField.of(self._mu, self._patches)
+        for _ in range(20):
+            q, qd, stance = self._start_state()
+            sim.reset_at_touchdown(q, qd, stance)
+            if sim.fault is None:
+                break
+        else:
+            raise RuntimeError(f"no consistent start found at mu = {self._mu}: {sim.fault}")
+        features = self._physics.features()
+        self._start_x = self._hip_x = float(features.hip[0])
+        self._steps_walked = 0
+        observation = self._observation(features)
+        info = self._info(features, None, events=[e for e in sim.events], reason=None)
+        info.update(dict.fromkeys(_REWARD_KEYS, 0.0))
+        return observation, info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"the action must have shape (4,), not {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"the action must be finite, got {action.tolist()}")
+        action = np.clip(action, -1.0, 1.0)
+        scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
+        result = self._physics.sim.advance(self.control_period, held_input=scale * action)
+        features = self._physics.features()
+        self._steps_walked += sum(event.is_impact for event in result.events)
+        progress = float(features.hip[0]) - self._hip_x
+        self._hip_x = float(features.hip[0])
+        reason = (
+            result.fault.reason
+            if result.fault is not None
+            else self._task.fall(self._physics, features)
+        )
+        terms = self._task.reward_terms(
+            progress, result.positive_work, self.control_period, self._weight_n
+        )
+        if reason is not None:
+            terms["reward_survival"] = 0.0
+        reward = terms["reward_progress"] + terms["reward_survival"] + terms["reward_energy"]
+        info = self._info(features, result, events=result.events, reason=reason)
+        info.update(terms)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(features), reward, reason is not None, False, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() needs a render_mode: 'rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            model = self._physics.biped.mjmodel
+            self._renderer = BipedRenderer(model, self.render_mode, *self._render_size)
+        sim = self._physics.sim
+        slipping = sim.foot_position(sim.stance_leg) if sim.domain.kind == "slip" else None
+        return self._renderer.render(sim.q, self._patches, slipping)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ----------------------------------------------------------------- internals
+
+    def _start_state(self) -> tuple[np.ndarray, np.ndarray, str]:
+        """The gait's pre-impact state, perturbed on the section, on a random stance leg."""
+        gait, chart = self.gait, self._chart
+        point = chart.chart(*gait.pre_impact, gait.stance_leg)
+        noise = self.np_random.uniform(-1.0, 1.0, point.size) * self.reset_noise_scale
+        chart.search_near(gait.pre_impact[0])
+        q, qd = chart.state(point + noise)
+        legs = self._physics.biped.leg_names
+        stance = legs[int(self.np_random.integers(2))]
+        if stance != gait.stance_leg:  # mirror: the same stance-order state on the other leg
+            labellings = self._physics.biped.labellings
+            first, other = labellings[gait.stance_leg], labellings[stance]
+            q, qd = other.to_mujoco(first.to_stance(q)), other.to_mujoco(first.to_stance(qd))
+        return q, qd, stance
+
+    def _observation(self, features) -> np.ndarray:
+        mu = self._physics.sim.mu if self.observe_friction else None
+        observation = self._task.observation(self._physics, features, mu)
+        return np.clip(observation, self._observation_low, self._observation_high)
+
+    def _info(self, features, result, *, events, reason) -> dict[str, Any]:
+        sim = self._physics.sim
+        flying = sim.domain.kind == "flight"
+        observation = sim.observe()
+        totals = sim.totals
+        distance = float(features.hip[0]) - self._start_x
+        mcot = totals["positive_work"] / (self._weight_n * distance) if distance > 1e-3 else 0.0
+        return {
+            "x_position": float(features.hip[0]),
+            "x_velocity": float(features.hip_velocity[0]),
+            "domain": sim.domain.kind,
+            "stance_leg": sim.stance_leg,
+            "mu": sim.mu,
+            "events": [{"time": e.time, "edge": e.edge} for e in events],
+            "contact_force": np.zeros(2) if flying else observation.contact_force,
+            "torque": observation.torque,
+            "reference_torque": observation.reference_torque
+            if self.action_mode == "residual"
+            else np.zeros(4),
+            "motor_work": 0.0 if result is None else result.motor_work,
+            "positive_work": 0.0 if result is None else result.positive_work,
+            "friction_work": 0.0 if result is None else result.friction_work,
+            "impact_loss": 0.0 if result is None else result.impact_loss,
+            "energy": features.energy,
+            "slip_distance": totals["slip_distance"],
+            "steps_walked": self._steps_walked,
+            "mcot_plus": mcot,
+            "termination_reason": reason,
+        }
+
+
+def _friction_range(friction: float | tuple[float, float]) -> tuple[float, float]:
+    values = (friction, friction) if np.isscalar(friction) else tuple(friction)  # type: ignore[arg-type]
+    if len(values) != 2:
+        raise ValueError(f"friction must be a number or a (low, high) pair, not {friction!r}")
+    low, high = (float(v) for v in values)  # type: ignore[arg-type]
+    if not (math.isfinite(low) and math.isfinite(high) and 0 < low <= high):
+        raise ValueError(f"friction must be positive and finite with low <= high, not {friction!r}")
+    return low, high
+
+
+def _local_arguments(scope: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in scope.items() if key not in ("self", "__class__")}
