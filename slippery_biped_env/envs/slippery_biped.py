@@ -19,6 +19,7 @@ from slippery_biped_env.envs.task import RewardWeights, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
+from slippery_biped_env.metrics import mcot_plus
 
 __all__ = ["INFO_KEYS", "SlipperyBipedEnv"]
 
@@ -234,7 +235,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             ),
         )
         self._torque_limit = float(np.max(np.abs(biped.torque_limits)))
-        self._weight_n = biped.tree.total_mass * -biped.tree.gravity[1]
+        self._mass_kg, self._gravity = biped.tree.total_mass, -biped.tree.gravity[1]
+        self._weight_n = self._mass_kg * self._gravity
         self._renderer: BipedRenderer | None = None
         self._render_size = (int(width), int(height))
 
@@ -348,7 +350,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         observation = sim.observe()
         totals = sim.totals
         distance = float(features.hip[0]) - self._start_x
-        mcot = totals["positive_work"] / (self._weight_n * distance) if distance > 1e-3 else 0.0
+        mcot = mcot_plus(totals["positive_work"], self._mass_kg, self._gravity, distance)
         return {
             "x_position": float(features.hip[0]),
             "x_velocity": float(features.hip_velocity[0]),

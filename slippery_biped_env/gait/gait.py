@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from slippery_biped_env.hybrid import Domain
+from slippery_biped_env.metrics import mcot_plus, positive_power
 
 __all__ = ["FORMAT", "Gait", "GaitFileError", "OrbitPhase"]
 
@@ -83,11 +84,11 @@ class Gait:
         """
         mass, gravity = self.analysis["total_mass_kg"], self.analysis["gravity_mps2"]
         actuated = np.asarray(self.analysis["actuated_dofs_mujoco"], dtype=int)
-        work = 0.0
-        for phase in self.orbit:
-            power = np.maximum(phase.u * phase.qd[:, actuated], 0.0).sum(axis=1)
-            work += float(np.trapezoid(power, phase.time))
-        return work / (mass * gravity * self.step_length_m)
+        work = sum(
+            float(np.trapezoid(positive_power(phase.u, phase.qd[:, actuated]), phase.time))
+            for phase in self.orbit
+        )
+        return mcot_plus(work, mass, gravity, self.step_length_m)
 
     def controller_gait(self) -> tuple[np.ndarray, float, float]:
         """(alpha, p0, p1): what the HZD controllers take."""

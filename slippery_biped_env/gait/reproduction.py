@@ -28,6 +28,7 @@ from slippery_biped_env.gait.gait import Gait
 from slippery_biped_env.gait.library import load_gait
 from slippery_biped_env.gait.poincare import PoincareMap
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
+from slippery_biped_env.metrics import mcot_plus
 
 __all__ = ["PAPER", "Reproduction", "StepRecord", "Walk", "reproduce", "walk"]
 
@@ -83,8 +84,8 @@ class Walk:
     def mcot_plus(self, mass_kg: float, gravity: float, window: int = 10) -> float:
         """Positive motor work over weight times distance, on the last ``window`` steps."""
         steps = self.steady(window)
-        distance = sum(s.progress for s in steps)
-        return sum(s.positive_work for s in steps) / (mass_kg * gravity * distance)
+        work, distance = sum(s.positive_work for s in steps), sum(s.progress for s in steps)
+        return mcot_plus(work, mass_kg, gravity, distance)
 
     def converged_after(self, tolerance: float = 1e-4) -> int | None:
         """First step from which consecutive pre-impact states agree to ``tolerance`` (chart)."""
