@@ -23,20 +23,25 @@ class Domain(Enum):
     SLIP_BACKWARD = "slip_backward"
     FLIGHT = "flight"
 
+    def __init__(self, value: str):
+        # Fixed per member, read in the simulator's loop: computed once here.
+        self._kind = value.split("_")[0]
+        self._sigma = {"slip_forward": 1, "slip_backward": -1}.get(value, 0)
+
     @property
     def kind(self) -> str:
         """``"stick"``, ``"slip"`` or ``"flight"``: the name the environment reports."""
-        return "slip" if self in (Domain.SLIP_FORWARD, Domain.SLIP_BACKWARD) else self.value
+        return self._kind
 
     @property
     def slip_direction(self) -> int:
         """sigma = sgn(slip velocity): +1 forward, -1 backward, 0 when not slipping."""
-        return {Domain.SLIP_FORWARD: 1, Domain.SLIP_BACKWARD: -1}.get(self, 0)
+        return self._sigma
 
     @property
     def vertex(self) -> str:
         """The vertex label in the paper's graph: ``0``, ``s`` (or ``f`` for flight)."""
-        return {"stick": "0", "slip": "s", "flight": "f"}[self.kind]
+        return {"stick": "0", "slip": "s", "flight": "f"}[self._kind]
 
     @classmethod
     def slip(cls, direction: int) -> Domain:
