@@ -7,13 +7,19 @@ divided by weight times distance walked (paper eq. for MCOT+).
 
 from __future__ import annotations
 
+from typing import Any
+
+import casadi as ca
 import numpy as np
 
 __all__ = ["mcot_plus", "positive_power"]
 
 
-def positive_power(torque: np.ndarray, joint_velocity: np.ndarray) -> np.ndarray:
-    """P+ in W, per sample: ``sum_k max(u_k qd_k, 0)`` over the last axis."""
+def positive_power(torque: Any, joint_velocity: Any) -> Any:
+    """P+ in W: ``sum_k max(u_k qd_k, 0)``, over the last axis of numpy arrays (one value per
+    sample) or over a CasADi column vector (the simulator integrates it symbolically)."""
+    if isinstance(torque, (ca.SX, ca.MX)) or isinstance(joint_velocity, (ca.SX, ca.MX)):
+        return ca.sum1(ca.fmax(torque * joint_velocity, 0))
     return np.maximum(np.asarray(torque) * np.asarray(joint_velocity), 0.0).sum(axis=-1)
 
 

@@ -14,6 +14,7 @@ compiled integrator, the gait optimiser imposes it on the collocated orbit.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -21,7 +22,7 @@ import numpy as np
 from slippery_biped_env.control.bezier import bezier
 from slippery_biped_env.dynamics import StanceLabelling, SymbolicDynamics
 
-__all__ = ["PHASES", "OutputTerms", "VirtualConstraints", "phase_position"]
+__all__ = ["PHASES", "OutputTerms", "VirtualConstraints", "phase_fraction", "phase_position"]
 
 #: Definitions of the phase variable's position p(q).
 PHASES = ("linear", "exact")
@@ -41,6 +42,11 @@ def phase_position(dynamics: SymbolicDynamics, labelling: StanceLabelling, phase
     weights = np.asarray(gradient(np.zeros(dynamics.n))).ravel()
     offset = float(ca.Function("phase_offset", [dynamics.q], [exact])(np.zeros(dynamics.n)))
     return offset + ca.dot(ca.DM(weights), dynamics.q)
+
+
+def phase_fraction(position: Any, p0: Any, p1: Any) -> Any:
+    """tau = (p - p0) / (p1 - p0): 0 at the start of the step, 1 at its end."""
+    return (position - p0) / (p1 - p0)
 
 
 @dataclass(frozen=True)
@@ -67,8 +73,7 @@ class VirtualConstraints:
         self.labelling = labelling
         self.phase = phase
         self.position = phase_position(dynamics, labelling, phase)
-        n_base = dynamics.n - len(labelling.actuator_order)
-        self.actuated = dynamics.q[labelling.dof_order[n_base:]]
+        self.actuated = dynamics.q[labelling.actuated_dofs]
 
     @property
     def n_outputs(self) -> int:
@@ -77,7 +82,7 @@ class VirtualConstraints:
     def outputs(self, alpha: ca.SX, p0: ca.SX, p1: ca.SX) -> OutputTerms:
         """Terms of ``y = y_a(q) - b(alpha, tau(q))`` for gait parameters (alpha, p0, p1)."""
         q, qd = self.dynamics.q, self.dynamics.qd
-        tau = (self.position - p0) / (p1 - p0)
+        tau = phase_fraction(self.position, p0, p1)
         y = self.actuated - bezier(alpha, tau)
         jacobian = ca.jacobian(y, q)
         jacobian_dot_qd = ca.jacobian(jacobian @ qd, q) @ qd

@@ -32,6 +32,16 @@ class StanceLabelling:
     dof_order: np.ndarray
     actuator_order: np.ndarray
 
+    @property
+    def n_base(self) -> int:
+        """Number of floating-base coordinates, which lead the stance order."""
+        return len(self.dof_order) - len(self.actuator_order)
+
+    @property
+    def actuated_dofs(self) -> np.ndarray:
+        """MuJoCo indices of the actuated joints in stance order (sk, sh, nsh, nsk)."""
+        return self.dof_order[self.n_base :]
+
     def to_stance(self, vector_mujoco: np.ndarray) -> np.ndarray:
         """Generalised coordinates (or velocities) in stance order."""
         return np.asarray(vector_mujoco)[..., self.dof_order]

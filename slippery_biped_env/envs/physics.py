@@ -47,17 +47,16 @@ class WalkerPhysics:
         #: (p0, p1) of the gait: the phase variable is (p - p0) / (p1 - p0).
         self.gait_phase_range = phase_range
         joints = {j.dof: j for body in biped.tree.bodies for j in body.joints}
-        n_base = biped.n - len(biped.tree.actuator_names)
         #: Per stance leg, (low, high) ranges of the actuated joints in stance order (rad): the
         #: testbed's limits; +-inf where the model sets none.
         self.joint_ranges: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for stance in biped.leg_names:
-            dofs = biped.labellings[stance].dof_order[n_base:]
+            dofs = biped.labellings[stance].actuated_dofs
             ranges = np.array(
                 [joints[d].range if joints[d].limited else (-np.inf, np.inf) for d in dofs]
             )
             self.joint_ranges[stance] = (ranges[:, 0], ranges[:, 1])
-        self.n_base = n_base
+        self.n_base = biped.labellings[biped.leg_names[0]].n_base
         model = biped.mjmodel
         top = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "torso_top")
         if top < 0:

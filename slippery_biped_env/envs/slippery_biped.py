@@ -17,6 +17,7 @@ from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer
 from slippery_biped_env.envs.task import RewardWeights, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
+from slippery_biped_env.gait.poincare import StepFailed
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.metrics import mcot_plus
@@ -119,8 +120,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below 0.55 m),
     ``torso_pitch`` (beyond 0.6 rad), ``knee_on_ground``, ``torso_on_ground``, ``joint_limit``)
     or a physics fault (``painleve``, ``zeno``, ``double_support``, ``non_finite``,
-    ``step_underflow``, ``liftoff``). ``truncated`` only by the time limit: 3000 control periods
-    (30 s at the default period, 30 or more walking steps).
+    ``step_underflow``, ``liftoff``). ``truncated`` only by the time limit of the registration:
+    3000 steps (30 s at the default 10 ms control period, 30 or more walking steps).
 
     ## Arguments
     ``gym.make("SlipperyBiped-v0", **kwargs)``:
@@ -179,6 +180,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             for x_start, x_end, mu in friction_patches or ()
         )
         FrictionField.of(self._friction_range[0], self._patches)  # validates the patches
+        for x_start, x_end, mu in self._patches:
+            if not mu > 0:  # frictionless ground is a simulator limit, not an episode
+                raise ValueError(f"friction patch ({x_start}, {x_end}, {mu}) needs mu > 0")
         if action_mode not in ("residual", "torque"):
             raise ValueError(f"action_mode must be 'residual' or 'torque', not {action_mode!r}")
         if reference_controller not in ("pd", "io"):
@@ -261,13 +265,19 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._mu = float(self.np_random.uniform(low, high)) if high > low else low
         sim = self._physics.sim
         sim.friction = FrictionField.of(self._mu, self._patches)
+        problem = "no attempt"
         for _ in range(20):
-            q, qd, stance = self._start_state()
-            sim.reset_at_touchdown(q, qd, stance)
+            try:
+                q, qd, stance = self._start_state()
+                sim.reset_at_touchdown(q, qd, stance)
+            except (StepFailed, ValueError) as error:  # this draw of the noise is no touchdown
+                problem = str(error)
+                continue
             if sim.fault is None:
                 break
+            problem = str(sim.fault)
         else:
-            raise RuntimeError(f"no consistent start found at mu = {self._mu}: {sim.fault}")
+            raise RuntimeError(f"no consistent start found at mu = {self._mu}: {problem}")
         features = self._physics.features()
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0
@@ -286,7 +296,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
         result = self._physics.sim.advance(self.control_period, held_input=scale * action)
         features = self._physics.features()
-        self._steps_walked += sum(event.is_impact for event in result.events)
+        self._steps_walked += sum(  # a step is a touchdown that makes the other foot the stance
+            event.is_impact and event.stance_after != event.stance_before for event in result.events
+        )
         progress = float(features.hip[0]) - self._hip_x
         self._hip_x = float(features.hip[0])
         reason = (
@@ -330,13 +342,13 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         point = chart.chart(*gait.pre_impact, gait.stance_leg)
         noise = self.np_random.uniform(-1.0, 1.0, point.size) * self.reset_noise_scale
         chart.search_near(gait.pre_impact[0])
-        q, qd = chart.state(point + noise)
+        q, qd = chart.state(point + noise)  # with the chart's stance leg down
         legs = self._physics.biped.leg_names
         stance = legs[int(self.np_random.integers(2))]
-        if stance != gait.stance_leg:  # mirror: the same stance-order state on the other leg
-            labellings = self._physics.biped.labellings
-            first, other = labellings[gait.stance_leg], labellings[stance]
-            q, qd = other.to_mujoco(first.to_stance(q)), other.to_mujoco(first.to_stance(qd))
+        if stance != chart.labelling.stance_leg:  # mirror: the same stance-order state
+            other = self._physics.biped.labellings[stance]
+            q = other.to_mujoco(chart.labelling.to_stance(q))
+            qd = other.to_mujoco(chart.labelling.to_stance(qd))
         return q, qd, stance
 
     def _observation(self, features) -> np.ndarray:

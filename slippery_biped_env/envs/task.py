@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from slippery_biped_env.control.virtual_constraints import phase_fraction
 from slippery_biped_env.envs.physics import Features, WalkerPhysics
 
 __all__ = ["FALL_REASONS", "RewardWeights", "WalkingTask"]
@@ -58,8 +59,7 @@ class WalkingTask:
         return np.concatenate(parts).astype(np.float64)
 
     def phase(self, physics: WalkerPhysics, features: Features) -> float:
-        p0, p1 = physics.gait_phase_range
-        return (features.phase_position - p0) / (p1 - p0)
+        return phase_fraction(features.phase_position, *physics.gait_phase_range)
 
     def reward_terms(
         self, progress_m: float, positive_work_j: float, dt: float, weight_n: float

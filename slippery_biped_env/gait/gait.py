@@ -79,11 +79,11 @@ class Gait:
     def mcot_plus(self) -> float:
         """Positive mechanical cost of transport of the orbit: positive motor work / (m g L).
 
-        Needs ``analysis["total_mass_kg"]`` and the joint velocities of the orbit; integrated by
-        the trapezoidal rule on the collocation nodes.
+        Uses ``analysis["total_mass_kg"]``, ``["gravity_mps2"]`` and ``["actuator_dofs"]`` (the
+        joint each torque acts on); integrated by the trapezoidal rule on the collocation nodes.
         """
         mass, gravity = self.analysis["total_mass_kg"], self.analysis["gravity_mps2"]
-        actuated = np.asarray(self.analysis["actuated_dofs_mujoco"], dtype=int)
+        actuated = np.asarray(self.analysis["actuator_dofs"], dtype=int)  # u's order
         work = sum(
             float(np.trapezoid(positive_power(phase.u, phase.qd[:, actuated]), phase.time))
             for phase in self.orbit

@@ -78,8 +78,8 @@ def initial_guess(
     *,
     stance_leg: str,
     pitch_dof: int,
+    x_dof: int,
     actuated_dofs: np.ndarray,
-    relabel: np.ndarray,
     phase_position,
     step_duration_s: float = 0.5,
     hip_height_fraction: float = 0.94,
@@ -110,11 +110,21 @@ def initial_guess(
     total_intervals = sum(phase.intervals for phase in problem.phases)
     weight = biped.tree.total_mass * -biped.tree.gravity[1]
     guess: dict[str, Any] = {"q": [], "qd": [], "qdd": [], "u": [], "force": [], "durations": []}
-    tau_start = 0.0
+    tau_start, slid = 0.0, 0.0
     for phase in problem.phases:
         share = phase.intervals / total_intervals
         tau = tau_start + share * np.linspace(0.0, 1.0, 2 * phase.intervals + 1)
         q, qd, qdd = along(tau)
+        q[x_dof] += slid
+        if phase.domain.kind == "slip" and problem.slip_distance_m:
+            # The whole robot slides with its stance foot, decelerating to rest at the switch.
+            duration = share * step_duration_s
+            sigma, distance = phase.domain.slip_direction, problem.slip_distance_m
+            s = np.linspace(0.0, 1.0, tau.size)
+            q[x_dof] += sigma * distance * (1 - (1 - s) ** 2)
+            qd[x_dof] += sigma * distance * 2 * (1 - s) / duration
+            qdd[x_dof] += -sigma * distance * 2 / duration**2
+            slid += sigma * distance
         guess["q"].append(q)
         guess["qd"].append(qd)
         guess["qdd"].append(qdd)
@@ -126,15 +136,7 @@ def initial_guess(
     samples = np.linspace(0.0, 1.0, 41)
     q_samples, _, _ = along(samples)
     alpha, *_ = np.linalg.lstsq(_bernstein(samples), q_samples[list(actuated_dofs)].T, rcond=None)
-    _, qd_start, _ = along(np.array([0.0]))
-    inverse = np.argsort(relabel)
-    guess.update(
-        alpha=alpha.T,
-        p0=float(phase_position(start)),
-        p1=float(phase_position(end)),
-        qd_plus=qd_start[:, 0][inverse],
-        impulse=np.array([0.0, 1.0]),
-    )
+    guess.update(alpha=alpha.T, p0=float(phase_position(start)), p1=float(phase_position(end)))
     return guess
 
 

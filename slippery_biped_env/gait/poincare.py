@@ -86,8 +86,7 @@ class PoincareMap:
         self.max_step_s = max_step_s
         first = self.biped.leg_names[0]
         self.labelling = self.biped.labellings[first]
-        n_base = self.biped.n - len(self.labelling.actuator_order)
-        if n_base != 3:
+        if self.labelling.n_base != 3:
             raise ValueError("the Poincare chart assumes a planar base (x, z, pitch)")
         self._swing_hip = 0.0  # where the next swing-hip search starts
 
@@ -155,13 +154,14 @@ class PoincareMap:
             result = sim.advance(0.002 if sample_forces else 0.01)
             if result.fault is not None:
                 raise StepFailed(str(result.fault))
-            if sample_forces and sim.domain.kind != "flight":
+            ended = any(event.is_impact for event in result.events)  # samples after it: next step
+            if sample_forces and not ended and sim.domain.kind != "flight":
                 force_x, force_z = sim.observe().contact_force
                 peak = max(peak, abs(force_x) / force_z)
             for event in result.events:
                 edges.append(event.edge)
                 if event.is_impact:
-                    totals = sim.totals
+                    totals = event.totals  # at the impact, not at the end of the period
                     end_foot = self.biped.evaluate(event.q_before, event.qd_before)
                     info = {
                         "time": event.time,

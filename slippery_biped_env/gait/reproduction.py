@@ -129,7 +129,7 @@ def walk(sim: HybridSimulator, gait: Gait, mu: float, steps: int, controller: st
             if before.com[1] < FALL_HEIGHT_M:
                 result.fell, result.reason = True, "centre of mass too low"
                 return result
-            totals = sim.totals
+            totals = event.totals  # at the impact, not at the end of the control period
             foot = float(after.feet[event.stance_after].position[0])
             result.steps.append(
                 StepRecord(

@@ -36,8 +36,8 @@ def solve_gait(
             nlp.biped,
             stance_leg=nlp.stance_leg,
             pitch_dof=nlp.pitch_dof,
+            x_dof=nlp.x_dof,
             actuated_dofs=nlp.actuated_dofs,
-            relabel=nlp.relabel,
             phase_position=nlp.phase_position,
         )
     )
@@ -87,6 +87,7 @@ def solve_gait(
         solver={
             "solver": "ipopt",
             "linear_solver": "mumps",
+            "hessian": "limited-memory (L-BFGS)",
             "transcription": "hermite-simpson",
             "intervals": [p.intervals for p in problem.phases],
             "iterations": int(stats.get("iter_count", -1)),
@@ -97,7 +98,8 @@ def solve_gait(
         analysis={
             "total_mass_kg": tree.total_mass,
             "gravity_mps2": -tree.gravity[1],
-            "actuated_dofs_mujoco": [int(d) for d in nlp.actuated_dofs],
+            # the dof each actuator drives, in MuJoCo actuator order (the order of ``u``)
+            "actuator_dofs": [int(np.argmax(np.abs(column))) for column in tree.actuation.T],
             "constraints": {
                 "clearance_m": problem.clearance_m,
                 "max_pitch_rad": problem.max_pitch_rad,

@@ -86,8 +86,7 @@ class HermiteSimpson:
         if len(slides_x) != 1 or len(hinges) != 1:
             raise ValueError("the gait optimiser needs a base with one x slide and one pitch hinge")
         self.x_dof, self.pitch_dof = slides_x[0], hinges[0]
-        n_base = self.biped.n - len(self.labelling.actuator_order)
-        self.actuated_dofs = self.labelling.dof_order[n_base:]
+        self.actuated_dofs = self.labelling.actuated_dofs
         self.knee_dofs = [leg.dofs[-1] for leg in tree.legs]
         self.joint_ranges = [(d, joints[d].range) for d in self.actuated_dofs if joints[d].limited]
         right = self.biped.labellings[self.swing_leg]
@@ -129,25 +128,25 @@ class HermiteSimpson:
             ],
         )
         self.phase_position = ca.Function("phase_position", [q], [constraints.position])
-        qd_plus, impulse = ca.SX.sym("qd_plus", n), ca.SX.sym("impulse", 2)
+        # The closing impact, by the impact laws of hybrid.contact (the simulator's own): the
+        # impulse and post-impact velocity, the landing and trailing feet's velocities after it,
+        # and the impulse a sticking impact would need (C4 asks a slipping one to exceed it).
+        sticking = sticking_impact(s.D, swing.jacobian, qd)
+        if self.problem.impact == "stick":
+            impact = sticking
+        else:
+            sigma = self.problem.impact_slip_direction
+            impact = slipping_impact(s.D, swing.jacobian, qd, self.problem.design_mu, sigma)
         self.impact_terms = ca.Function(
             "impact_terms",
-            [q, qd, qd_plus, impulse],
+            [q, qd],
             [
-                s.D @ (qd_plus - qd) - swing.jacobian.T @ impulse,
-                swing.jacobian @ qd_plus,
-                stance.jacobian @ qd_plus,
+                impact.impulse,
+                impact.qd_plus,
+                swing.jacobian @ impact.qd_plus,
+                stance.jacobian @ impact.qd_plus,
+                sticking.impulse,
             ],
-        )
-        self.sticking_impulse = ca.Function(
-            "sticking_impulse", [q, qd], [sticking_impact(s.D, swing.jacobian, qd).impulse]
-        )
-        mu = ca.SX.sym("mu")
-        sigma = self.problem.impact_slip_direction or 1
-        self.slipping_impulse = ca.Function(
-            "slipping_impulse",
-            [q, qd, mu],
-            [slipping_impact(s.D, swing.jacobian, qd, mu, sigma).impulse],  # type: ignore[arg-type]
         )
 
     # ----------------------------------------------------------------- variables
@@ -171,8 +170,6 @@ class HermiteSimpson:
                     force=opti.variable(2, nodes),
                 )
             )
-        self.qd_plus = opti.variable(n)
-        self.impulse = opti.variable(2)
 
     @property
     def step_duration(self) -> ca.MX:
@@ -258,7 +255,8 @@ class HermiteSimpson:
             sigma = phase.domain.slip_direction
             opti.subject_to(foot_acc[1, :].T == 0)
             opti.subject_to(-sigma * mu * force_z.T == force_x.T)
-            opti.subject_to(sigma * foot_vel[0, :].T >= problem.min_slip_speed_mps)
+            # sliding the planned way; the last node is the switch to stick (zero slip velocity)
+            opti.subject_to(sigma * foot_vel[0, :-1].T >= problem.min_slip_speed_mps)
         limit = self.biped.torque_limits
         low, high = ca.repmat(limit[:, 0], 1, nodes), ca.repmat(limit[:, 1], 1, nodes)
         opti.subject_to(opti.bounded(ca.vec(low), ca.vec(phase.u), ca.vec(high)))
@@ -302,22 +300,17 @@ class HermiteSimpson:
         )
         opti.subject_to(swing_mid[1] >= problem.clearance_m)
         # The impact law, then relabelling and the shift back by one step length.
-        residual, swing_vel_plus, stance_vel_plus = self.impact_terms(
-            q_end, qd_end, self.qd_plus, self.impulse
+        self.impulse, self.qd_plus, swing_vel_plus, stance_vel_plus, would_stick = (
+            self.impact_terms(q_end, qd_end)
         )
-        opti.subject_to(residual == 0)
-        opti.subject_to(swing_vel_plus[1] == 0)
         opti.subject_to(stance_vel_plus[1] >= problem.min_liftoff_speed_mps)
         impulse_x, impulse_z = self.impulse[0], self.impulse[1]
         opti.subject_to(impulse_z >= 0)
         if problem.impact == "stick":
-            opti.subject_to(swing_vel_plus[0] == 0)
             opti.subject_to(opti.bounded(-mu * impulse_z, impulse_x, mu * impulse_z))
         else:
             sigma = problem.impact_slip_direction
-            opti.subject_to(impulse_x == -sigma * mu * impulse_z)
             opti.subject_to(sigma * swing_vel_plus[0] >= problem.min_slip_speed_mps)
-            would_stick = self.sticking_impulse(q_end, qd_end)
             opti.subject_to(-sigma * would_stick[0] >= mu * would_stick[1])
         shift = np.zeros(self.biped.n)
         shift[self.x_dof] = 1.0
@@ -328,10 +321,10 @@ class HermiteSimpson:
     # ----------------------------------------------------------------- solving
 
     def set_initial(self, guess: dict[str, object]) -> None:
-        """Initial values: ``alpha``, ``p0``, ``p1``, ``qd_plus``, ``impulse`` and per phase
+        """Initial values: ``alpha``, ``p0``, ``p1`` and per phase
         ``durations`` plus node arrays ``q``, ``qd``, ``qdd``, ``u``, ``force`` (lists)."""
         opti = self.opti
-        for name in ("alpha", "p0", "p1", "qd_plus", "impulse"):
+        for name in ("alpha", "p0", "p1"):
             opti.set_initial(getattr(self, name), guess[name])  # type: ignore[call-overload]
         for i, phase in enumerate(self.phases):
             opti.set_initial(phase.duration, guess["durations"][i])  # type: ignore[index]
@@ -342,7 +335,7 @@ class HermiteSimpson:
         """Run IPOPT (MUMPS); IPOPT prints its iterations when ``verbose``."""
         self.opti.solver(
             "ipopt",
-            {"print_time": False, "record_time": True},
+            {"print_time": False, "record_time": True, "expand": True},
             {
                 "max_iter": max_iterations,
                 "print_level": 5 if verbose else 0,
@@ -350,6 +343,7 @@ class HermiteSimpson:
                 "linear_solver": "mumps",
                 "mu_strategy": "adaptive",
                 "sb": "yes",  # no banner
+                "hessian_approximation": "limited-memory",
             },
         )
         return self.opti.solve()

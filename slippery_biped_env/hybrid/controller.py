@@ -33,9 +33,10 @@ class ControlContext:
     ``q`` and ``qd`` are stance-ordered expressions of the primitive symbols ``q_mujoco`` and
     ``qd_mujoco`` (differentiate with respect to those). In the current contact domain the
     closed-loop acceleration is affine in the torque: ``qdd = drift + input_matrix @ u``, stance
-    order on both sides; an IO-linearising controller inverts exactly this. ``domain`` is
-    ``STICK``, ``FLIGHT``, or ``SLIP_FORWARD`` standing for both slip directions, whose sigma is
-    the symbol ``slip_direction``.
+    order on both sides; an IO-linearising controller inverts exactly this. ``domain`` tells the
+    kind only (``STICK``, ``FLIGHT``, or ``SLIP_FORWARD`` standing for *both* slip directions, since
+    one compiled function serves both): read sigma from the symbol ``slip_direction``, never from
+    ``domain.slip_direction``.
     """
 
     dynamics: SymbolicDynamics

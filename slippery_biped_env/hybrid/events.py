@@ -45,6 +45,9 @@ class Event:
     kinetic_energy_after: float  # J
     mu: float  # friction at the (new) stance foot
     impulse: tuple[float, float] | None = None  # (Lambda_x, Lambda_z) of an impact, N s
+    #: The simulator's running totals just after the event (work, slip, impact losses since the
+    #: last reset), so that per-step figures end exactly at the step's impact.
+    totals: dict[str, float] = field(default_factory=dict)
 
     @property
     def is_impact(self) -> bool:

@@ -35,8 +35,9 @@ from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
 from slippery_biped_env.hybrid.contact import domain_dynamics
 from slippery_biped_env.hybrid.controller import ControlContext, Controller
 from slippery_biped_env.hybrid.domains import Domain
+from slippery_biped_env.metrics import positive_power
 
-__all__ = ["ACCOUNTS", "GUARDS", "DomainFunctions", "build_domain_functions"]
+__all__ = ["ACCOUNTS", "GUARDS", "PAINLEVE_GUARD", "DomainFunctions", "build_domain_functions"]
 
 #: Running integrals appended to (q, qd), in this order (J, J, J, m, N^2 m^2 s).
 ACCOUNTS = ("motor_work", "positive_work", "friction_work", "slip_distance", "torque_squared")
@@ -50,6 +51,18 @@ GUARDS: dict[str, tuple[str, ...]] = {
     # slipping foot reaches a friction-patch boundary.
     "slip": ("stop", "liftoff", "painleve", "touchdown", "patch"),
     "flight": ("stance_touchdown", "touchdown"),
+}
+
+#: Index of the Painleve quantity J_z D^-1 Jt^T among the slip guards.
+PAINLEVE_GUARD = GUARDS["slip"].index("painleve")
+
+#: Guards that may start at zero when their domain is entered but must be positive once it has
+#: run for one step (the foot must then slide in its direction, the force must push); any other
+#: guard changes sign only by crossing. Touchdown guards are excluded: a foot that has just left
+#: the ground starts at zero height, and its upward velocity is checked at the impact itself.
+ENTRY_STRICT: dict[str, np.ndarray] = {
+    kind: np.array([not name.endswith("touchdown") for name in names])
+    for kind, names in GUARDS.items()
 }
 
 #: Representative domain of each kind (slip is built once with sigma as an input).
@@ -80,6 +93,10 @@ class DomainFunctions:
     @property
     def guard_names(self) -> tuple[str, ...]:
         return GUARDS[self.kind]
+
+    @property
+    def entry_strict(self) -> np.ndarray:
+        return ENTRY_STRICT[self.kind]
 
 
 def build_domain_functions(
@@ -178,11 +195,11 @@ def _closed_loop(
 
     qdd = dynamics.acceleration(applied_mujoco)
     force = dynamics.contact_force(applied_mujoco)
-    power = (actuation.T @ qd) * applied_mujoco
+    power = (actuation.T @ qd) * applied_mujoco  # per actuator, W
     slip_speed = sigma * stance.velocity[0] if domain.kind == "slip" else ca.SX(0)
     accounts = ca.vertcat(
         ca.sum1(power),
-        ca.sum1(ca.fmax(power, 0)),
+        positive_power(applied_mujoco, actuation.T @ qd),
         mu * force[1] * slip_speed,
         slip_speed,
         ca.sumsqr(applied),
@@ -322,9 +339,3 @@ def _integrate(
         ["x", *names, "h", "tol"],
         ["states", "guards", "errors"],
     )
-
-
-def stack_state(q: np.ndarray, qd: np.ndarray, accounts: np.ndarray | None = None) -> np.ndarray:
-    """The integrated state vector (q, qd, w)."""
-    w = np.zeros(len(ACCOUNTS)) if accounts is None else accounts
-    return np.concatenate([q, qd, w])

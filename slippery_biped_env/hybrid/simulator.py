@@ -1,9 +1,10 @@
 """Event-driven simulation of the biped's stick/slip/flight hybrid dynamics (paper Section II).
 
-Between events the state follows the closed-loop ODE of the current contact domain, integrated by
-compiled RK4 substeps (:mod:`.integrator`). After every call the guards are scanned for a sign
-change; the first one is located by Brent's method on the length of the substep in which it
-happened, so an event time is as accurate as the integrator, not as coarse as its step. At the
+Between events the state follows the closed-loop ODE of the current contact domain, integrated
+by compiled, error-controlled Dormand-Prince steps (:mod:`.integrator`). After every call the
+guards are scanned for a sign change; the first one is located by Brent's method on the length of
+the step in which it happened, so an event time is as accurate as the integrator, not as coarse
+as its step. At the
 event the simulator applies the transition of the paper's graph:
 
 * ``0->s``: a cone guard reached zero; the foot slides in the direction the friction force can
@@ -24,7 +25,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -32,12 +32,13 @@ import numpy as np
 from scipy.optimize import brentq
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.hybrid.contact import Impact, slipping_impact, sticking_impact
+from slippery_biped_env.hybrid.contact import slipping_impact, sticking_impact
 from slippery_biped_env.hybrid.controller import Controller, PassiveController
 from slippery_biped_env.hybrid.domains import Domain, edge_name
 from slippery_biped_env.hybrid.events import AdvanceResult, Event, Fault
 from slippery_biped_env.hybrid.integrator import (
     ACCOUNTS,
+    PAINLEVE_GUARD,
     DomainFunctions,
     build_domain_functions,
 )
@@ -55,7 +56,7 @@ class SimulationFault(RuntimeError):
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Recorded samples: one row per RK4 substep or event, MuJoCo dof order."""
+    """Recorded samples: one row per integration step or event, MuJoCo dof order."""
 
     time: np.ndarray  # (N,), s
     q: np.ndarray  # (N, n)
@@ -135,7 +136,6 @@ class HybridSimulator:
         self._m = biped.tree.actuation.shape[1]
         self._parameters = np.asarray(self.controller.default_parameters(), dtype=float)
         self._held = np.zeros(self._m)
-        self._impact_fns: dict[str, Callable[..., Impact]] = {}
         self._x = np.zeros(2 * self._n + len(ACCOUNTS))
         self._time = 0.0
         self._stance = biped.leg_names[0]
@@ -363,7 +363,9 @@ class HybridSimulator:
             integrate.evaluate()
             states, guards, errors = integrate.outputs
             crossed = guards <= 0
-            crossed[:, 0] &= self._guards > 0
+            # After the first step every guard must be positive, except a touchdown guard that
+            # entered at zero; later, a guard fires when it goes from positive to non-positive.
+            crossed[:, 0] &= (self._guards > 0) | functions.entry_strict
             crossed[:, 1:] &= guards[:, :-1] > 0
             hits = np.flatnonzero(crossed.any(axis=0))
             checked = n_sub if hits.size == 0 else int(hits[0]) + 1
@@ -462,24 +464,26 @@ class HybridSimulator:
     def _enter(self, domain: Domain, before: Domain, *, log_edge: bool = True) -> None:
         """Enter ``domain`` by a smooth transition (state unchanged) after checking consistency."""
         state_before = self._snapshot()
+        previous = (self._domain, self._mu, self._boundary)
         self._domain = domain
         if domain.kind == "slip":
             foot_x = self._foot_x()
             self._mu = self.friction.mu_at(foot_x)
             self._set_boundary_ahead(foot_x)
             observation = self._observe(domain, self._held)
-            if self._non_finite(observation):
+            painleve = observation.guards[PAINLEVE_GUARD]
+            if not np.all(np.isfinite(observation.qdd)) or painleve <= 0:
+                mu = self._mu
+                self._domain, self._mu, self._boundary = previous  # the entry did not happen
+                if not self._non_finite(observation):
+                    self._set_fault(
+                        "painleve",
+                        f"entering slip (sigma = {domain.slip_direction:+d}) with "
+                        f"J_z D^-1 Jt^T = {painleve:.3e} <= 0 at mu = {mu}",
+                    )
                 return
-            if observation.guards[2] <= 0:
-                self._set_fault(
-                    "painleve",
-                    f"entering slip (sigma = {domain.slip_direction:+d}) with J_z D^-1 Jt^T = "
-                    f"{observation.guards[2]:.3e} <= 0 at mu = {self._mu}",
-                )
-                return
-            if observation.contact_force[1] <= 0:
-                self._domain = before
-                self._liftoff(before)
+            if observation.contact_force[1] <= 0:  # with J_z D^-1 Jt^T > 0: the foot lifts
+                self._liftoff(domain)
                 return
         if log_edge and before is not domain:
             self._log(state_before, before, edge_name(before, domain, impact=False))
@@ -512,7 +516,7 @@ class HybridSimulator:
         consistent = []
         for sigma in (1, -1):
             slip = self._observe(Domain.slip(sigma), self._held)
-            painleve, normal = slip.guards[2], slip.contact_force[1]
+            painleve, normal = slip.guards[PAINLEVE_GUARD], slip.contact_force[1]
             if painleve > 0 and normal > 0 and sigma * slip.foot_acceleration[0] > 0:
                 consistent.append(Domain.slip(sigma))
         if self._observe(Domain.FLIGHT, self._held).foot_acceleration[1] > 0:
@@ -553,7 +557,7 @@ class HybridSimulator:
         self._set_boundary_ahead(crossed)
         self._log(state_before, self._domain, "patch")
         observation = self._observe(self._domain, self._held)
-        if observation.guards[2] <= 0:
+        if observation.guards[PAINLEVE_GUARD] <= 0:
             self._set_fault("painleve", f"J_z D^-1 Jt^T <= 0 on ground with mu = {self._mu}")
         elif observation.contact_force[1] <= 0:
             self._liftoff(self._domain)
@@ -571,6 +575,11 @@ class HybridSimulator:
         mass, jacobian = ca.DM(terms.mass_matrix), ca.DM(landing.jacobian)
         stick = sticking_impact(mass, jacobian, ca.DM(qd))
         impulse_x, impulse_z = np.asarray(stick.impulse).ravel()
+        if not (np.isfinite(impulse_x) and np.isfinite(impulse_z)):
+            self._set_fault("non_finite", f"the impact of the {landing_leg} foot is not finite")
+            return
+        # Sticking impact when its impulse lies in the closed cone (the paper's S[e^I_0->0]);
+        # a resting foot sticks only strictly inside it (on the boundary it starts to slide).
         if impulse_z >= 0 and abs(impulse_x) <= mu * impulse_z:
             outcome, after = stick, Domain.STICK
         else:
@@ -702,6 +711,7 @@ class HybridSimulator:
             kinetic_energy_after=self.energy()[0],
             mu=self._mu,
             impulse=impulse,
+            totals=self.totals,
         )
         self._events.append(event)
         self._pending.append(event)

@@ -45,6 +45,17 @@ def test_malformed_files_are_named(gait, tmp_path, change, message):
         Gait.load(path)
 
 
+def test_mcot_plus_pairs_each_torque_with_its_own_joint(amber, gait):
+    """MCOT+ of the orbit from first principles: u (actuator order) times B^T qd."""
+    work = 0.0
+    for phase in gait.orbit:
+        joint_speed = phase.qd @ amber.tree.actuation  # actuator velocities, actuator order
+        power = np.maximum(phase.u * joint_speed, 0.0).sum(axis=1)
+        work += np.trapezoid(power, phase.time)
+    weight_distance = amber.tree.total_mass * 9.81 * gait.step_length_m
+    assert gait.mcot_plus == pytest.approx(work / weight_distance, rel=1e-12)
+
+
 def test_not_json_and_missing_files_are_named(tmp_path):
     path = tmp_path / "broken.json"
     path.write_text("{not json")

@@ -49,7 +49,7 @@ def test_resimulated_orbit_closes_after_one_step(amber, gait):
 
 def test_solution_respects_every_bound(amber, gait, problem):
     limits = amber.torque_limits
-    dofs = gait.analysis["actuated_dofs_mujoco"]
+    dofs = gait.analysis["actuator_dofs"]
     left = amber.labellings["left"]
     for phase in gait.orbit:
         assert np.all(phase.u >= limits[:, 0] - TOLERANCE) and np.all(

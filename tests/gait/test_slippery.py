@@ -16,7 +16,7 @@ SLIPPERY = [f"slippery-{speed:.2f}" for speed in PAPER_SPEEDS_MPS]
 def test_a_coarse_slippery_optimisation_converges_and_closes(amber):
     problem = GaitProblem.slippery(0.30, intervals=(8, 16))
     gait = solve_gait(problem, biped=amber, verbose=False)
-    assert gait.solver["return_status"] == "Solve_Succeeded"
+    assert gait.solver["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert gait.domains == (Domain.SLIP_FORWARD, Domain.STICK)
     slip = gait.orbit[0]
     foot_x = [
@@ -58,6 +58,7 @@ def test_shipped_slippery_gaits_slip_and_walk_on_any_ground(io_simulator, name):
     assert not on_ice.fell, on_ice.reason
     slips = [step.slip_distance for step in on_ice.steps]
     assert min(slips) >= 0.01 and max(slips) <= 0.06
+    assert np.mean(slips[-10:]) == pytest.approx(0.03, abs=0.003)  # per step, impact to impact
     assert all(step.edges[-1] == "I:0->s" for step in on_ice.steps)
     on_dry = walk(sim, gait, 1.0, 50)
     assert not on_dry.fell, on_dry.reason

@@ -119,6 +119,8 @@ def test_amber_forward_slip_turns_painleve_inconsistent_at_its_threshold(amber, 
     above = make_pd_simulator(targets=SPREAD_POSTURE, friction=threshold * (1 + 1e-6))
     above.reset(q, qd, "left")
     assert above.fault is not None and above.fault.reason == "painleve"
+    assert above.domain is Domain.STICK  # the slip that was not entered is not reported
+    assert above.mu == threshold * (1 + 1e-6)
 
 
 def test_a_slipping_foot_crossing_a_patch_takes_its_friction(amber, make_pd_simulator):
