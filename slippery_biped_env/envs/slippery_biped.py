@@ -110,6 +110,18 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
 
     ``info`` holds the three terms, which sum exactly to the reward.
 
+    ## Info
+    Every ``reset`` and ``step`` returns these keys (step quantities cover the control period
+    just taken; instantaneous ones are at its end; torques in stance order):
+    ``x_position`` (hip, m), ``x_velocity`` (hip, m/s), ``domain`` (``"stick"``, ``"slip"`` or
+    ``"flight"``), ``stance_leg``, ``mu`` (under the stance foot), ``events`` (this period's graph
+    edges with their times), ``contact_force`` ((lambda_x, lambda_z) at the stance foot, N),
+    ``torque`` (applied, saturated, N m), ``reference_torque`` (the reference controller alone;
+    zeros in torque mode), ``motor_work``, ``positive_work``, ``friction_work``, ``impact_loss``
+    (J, this period), ``energy`` (kinetic + potential now, J), ``slip_distance`` (m, this
+    episode), ``steps_walked`` (touchdowns that swap the stance leg), ``mcot_plus`` (episode so
+    far), ``termination_reason`` (None or a name below), and the ``reward_*`` terms.
+
     ## Starting State
     The gait's state just before a touchdown, its joint angles and velocities perturbed uniformly
     by ``reset_noise_scale`` (rad, rad/s) on the Poincare section, on a random stance leg; the

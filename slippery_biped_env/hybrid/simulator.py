@@ -92,6 +92,9 @@ class HybridSimulator:
         zeno_window, zeno_max_events: more than ``zeno_max_events`` events within ``zeno_window``
             seconds is a Zeno (chattering) fault.
         record: keep every substep's state, for plots and tests (:meth:`trajectory`).
+
+    ``friction`` (a :class:`FrictionField`) may be replaced between resets: compiled functions
+    take mu as an input, so another ground needs no recompilation.
         compile: generate and compile C for the integrators (else CasADi's virtual machine).
     """
 
