@@ -32,6 +32,8 @@
   </visual>
 
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.85" rgb2="0.1 0.15 0.2"
+      width="512" height="512"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.80" rgb2="0.70 0.70 0.68"
       width="512" height="512" mark="edge" markrgb="0.6 0.6 0.6"/>
     <material name="ground" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0.05"/>
