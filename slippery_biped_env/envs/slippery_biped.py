@@ -52,7 +52,7 @@ _MAX_SUBSTEP_S, _SUBSTEPS_PER_CALL, _TOLERANCE = 2.5e-3, 4, 1e-8
 _ANGLE, _RATE, _SPEED = (-np.pi, np.pi), (-50.0, 50.0), (-10.0, 10.0)
 #: Bounds of the observation (see the table in the class docstring); values are clipped to them.
 _OBSERVATION_BOUNDS = np.array(
-    [(0.0, 2.0), *[_ANGLE] * 5, _SPEED, _SPEED, *[_RATE] * 5, (-2.0, 3.0), (-1.0, 1.0), (0.0, 2.0)]
+    [(0.0, 2.0), *[_ANGLE] * 5, _SPEED, _SPEED, *[_RATE] * 5, (-2.0, 3.0), (-1.0, 1.0), (0.0, 10.0)]
 )
 
 
@@ -97,7 +97,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | 9-12 | joint angular velocities (same order) | -50 | 50 | rad/s |
     | 13 | phase variable tau of the gait (0 at touchdown, 1 at the next) | -2 | 3 | 1 |
     | 14 | stance leg: +1 left, -1 right | -1 | 1 | 1 |
-    | 15 | friction coefficient mu under the stance foot (``observe_friction``) | 0 | 2 | 1 |
+    | 15 | friction coefficient mu under the stance foot (``observe_friction``) | 0 | 10 | 1 |
 
     ## Rewards
     ``reward = reward_progress + reward_survival + reward_energy``, per control period ``dt``:
@@ -132,7 +132,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below 0.55 m),
     ``torso_pitch`` (beyond 0.6 rad), ``knee_on_ground``, ``torso_on_ground``, ``joint_limit``)
     or a physics fault (``painleve``, ``zeno``, ``double_support``, ``non_finite``,
-    ``step_underflow``, ``liftoff``). ``truncated`` only by the time limit of the registration:
+    ``step_underflow``; flight is simulated, not a fault). ``truncated`` only by the time limit
+    of the registration:
     3000 steps (30 s at the default 10 ms control period, 30 or more walking steps).
 
     ## Arguments
@@ -141,7 +142,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | Argument | Default | Meaning |
     |----------|---------|---------|
     | ``friction`` | ``(0.1, 1.0)`` | mu, or a (low, high) range drawn uniformly per episode |
-    | ``friction_patches`` | ``None`` | ``(x_start, x_end, mu)`` strips, m from the start foot |
+    | ``friction_patches`` | ``None`` | ``(x_start, x_end, mu)`` strips (x in m, first foot at 0) |
     | ``gait`` | ``"slippery-0.30"`` | a shipped gait's name or a gait file's path |
     | ``action_mode`` | ``"residual"`` | ``"residual"`` over the reference, or ``"torque"`` |
     | ``residual_scale`` | ``10.0`` | N m per unit action in residual mode |
@@ -294,7 +295,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0
         observation = self._observation(features)
-        info = self._info(features, None, events=[e for e in sim.events], reason=None)
+        info = self._info(features, None, events=list(sim.events), reason=None)
+        info["impact_loss"] = sim.totals["impact_loss"]  # the touchdown the episode starts with
         info.update(dict.fromkeys(_REWARD_KEYS, 0.0))
         return observation, info
 
@@ -355,6 +357,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         noise = self.np_random.uniform(-1.0, 1.0, point.size) * self.reset_noise_scale
         chart.search_near(gait.pre_impact[0])
         q, qd = chart.state(point + noise)  # with the chart's stance leg down
+        # Place the landing foot, the episode's first stance foot, at x = 0.
+        q[0] -= self._physics.biped.evaluate(q, qd).feet[chart.labelling.swing_leg].position[0]
         legs = self._physics.biped.leg_names
         stance = legs[int(self.np_random.integers(2))]
         if stance != chart.labelling.stance_leg:  # mirror: the same stance-order state
@@ -406,6 +410,10 @@ def _friction_range(friction: float | tuple[float, float]) -> tuple[float, float
     low, high = (float(v) for v in values)  # type: ignore[arg-type]
     if not (math.isfinite(low) and math.isfinite(high) and 0 < low <= high):
         raise ValueError(f"friction must be positive and finite with low <= high, not {friction!r}")
+    if high > _OBSERVATION_BOUNDS[-1, 1]:
+        raise ValueError(
+            f"friction above {_OBSERVATION_BOUNDS[-1, 1]} is outside the model's range"
+        )
     return low, high
 
 

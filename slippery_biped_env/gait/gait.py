@@ -155,34 +155,38 @@ class Gait:
             raise GaitFileError(
                 f"{source}: unsupported version (this package reads {FORMAT_VERSION})"
             )
-        n = len(reader.array("post_impact.q", 1))
-        orbit = tuple(
-            OrbitPhase(
-                domain=reader.domain(f"orbit[{i}].domain"),
-                time=reader.array(f"orbit[{i}].time", 1),
-                q=reader.array(f"orbit[{i}].q", 2, columns=n),
-                qd=reader.array(f"orbit[{i}].qd", 2, columns=n),
-                u=reader.array(f"orbit[{i}].u", 2),
-                force=reader.array(f"orbit[{i}].force", 2, columns=2),
-            )
-            for i in range(len(reader.get("orbit", list)))
-        )
-        if not orbit:
-            raise GaitFileError(f"{source}: 'orbit' has no phases")
+        robot = reader.get("robot", str)
+        n = _robot_dofs(robot, source)
         alpha = reader.array("alpha", 2)
         if alpha.shape != (4, 5):
             raise GaitFileError(f"{source}: 'alpha' must be 4 x 5, not {alpha.shape}")
+        orbit = tuple(
+            reader.orbit_phase(i, n, alpha.shape[0]) for i in range(len(reader.get("orbit", list)))
+        )
+        if not orbit:
+            raise GaitFileError(f"{source}: 'orbit' has no phases")
+        impact = reader.choice("impact", ("stick", "slip"))
+        if orbit[-1].domain is not Domain.STICK:
+            raise GaitFileError(f"{source}: the orbit must end in the stick domain")
+        if (impact == "slip") != (orbit[0].domain.kind == "slip"):
+            raise GaitFileError(
+                f"{source}: 'impact' {impact!r} does not match the first domain"
+                f" {orbit[0].domain.value!r}"
+            )
+        analysis = reader.get("analysis", dict)
+        for key in ("total_mass_kg", "gravity_mps2", "actuator_dofs"):
+            reader.get(f"analysis.{key}", list if key == "actuator_dofs" else (int, float))
         p0, p1 = reader.number("p0"), reader.number("p1")
         if p0 == p1:
             raise GaitFileError(f"{source}: 'p0' and 'p1' must differ")
         return cls(
             name=reader.get("name", str),
             family=reader.get("family", str),
-            robot=reader.get("robot", str),
-            stance_leg=reader.get("stance_leg", str),
+            robot=robot,
+            stance_leg=reader.choice("stance_leg", ("left", "right")),
             speed_mps=reader.number("speed_mps", positive=True),
             design_mu=reader.number("design_mu", positive=True),
-            impact=reader.choice("impact", ("stick", "slip")),
+            impact=impact,
             phase_variable=reader.choice("phase_variable", ("linear", "exact")),
             epsilon=reader.number("epsilon", positive=True),
             alpha=alpha,
@@ -202,8 +206,18 @@ class Gait:
             impulse=reader.array("impulse", 1, columns=2),
             cost=reader.number("cost"),
             solver=reader.get("solver", dict),
-            analysis=reader.get("analysis", dict),
+            analysis=analysis,
         )
+
+
+def _robot_dofs(robot: str, source: str) -> int:
+    """Number of generalised coordinates of a gait's robot (its MJCF compiled, nothing more)."""
+    from slippery_biped_env.model import load_model
+
+    try:
+        return int(load_model(robot).nv)
+    except ValueError as error:
+        raise GaitFileError(f"{source}: field 'robot': {error}") from None
 
 
 def _plain(value: Any) -> Any:
@@ -219,6 +233,13 @@ def _plain(value: Any) -> Any:
     if isinstance(value, Domain):
         return value.value
     return value
+
+
+def _numbers_only(value: Any) -> bool:
+    """JSON numbers (not strings, not booleans) at every leaf of nested lists."""
+    if isinstance(value, list):
+        return all(_numbers_only(v) for v in value)
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 class _Reader:
@@ -238,11 +259,31 @@ class _Reader:
                 raise GaitFileError(f"{self.source}: missing field {key!r}") from None
         return value
 
-    def get(self, key: str, kind: type) -> Any:
+    def get(self, key: str, kind: type | tuple[type, ...]) -> Any:
         value = self._lookup(key)
-        if not isinstance(value, kind) or (isinstance(value, bool) and kind is int):
-            raise GaitFileError(f"{self.source}: field {key!r} must be a {kind.__name__}")
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+            names = " or ".join(k.__name__ for k in kinds)
+            raise GaitFileError(f"{self.source}: field {key!r} must be a {names}")
         return value
+
+    def orbit_phase(self, i: int, n: int, m: int) -> OrbitPhase:
+        """One phase of the orbit: node arrays of matching length, times increasing."""
+        key = f"orbit[{i}]"
+        time = self.array(f"{key}.time", 1)
+        phase = OrbitPhase(
+            domain=self.domain(f"{key}.domain"),
+            time=time,
+            q=self.array(f"{key}.q", 2, columns=n, rows=time.size),
+            qd=self.array(f"{key}.qd", 2, columns=n, rows=time.size),
+            u=self.array(f"{key}.u", 2, columns=m, rows=time.size),
+            force=self.array(f"{key}.force", 2, columns=2, rows=time.size),
+        )
+        if phase.domain is Domain.FLIGHT:
+            raise GaitFileError(f"{self.source}: field '{key}.domain': a gait has no flight phase")
+        if time.size < 2 or np.any(np.diff(time) <= 0):
+            raise GaitFileError(f"{self.source}: field '{key}.time' must increase")
+        return phase
 
     def number(self, key: str, *, positive: bool = False) -> float:
         value = self._lookup(key)
@@ -270,8 +311,12 @@ class _Reader:
             names = [d.value for d in Domain]
             raise GaitFileError(f"{self.source}: field {key!r} must be one of {names}") from None
 
-    def array(self, key: str, ndim: int, *, columns: int | None = None) -> np.ndarray:
+    def array(
+        self, key: str, ndim: int, *, columns: int | None = None, rows: int | None = None
+    ) -> np.ndarray:
         value = self._lookup(key)
+        if not _numbers_only(value):
+            raise GaitFileError(f"{self.source}: field {key!r} must be numeric")
         try:
             array = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
@@ -280,6 +325,8 @@ class _Reader:
             raise GaitFileError(f"{self.source}: field {key!r} must be a {ndim}-d array")
         if columns is not None and array.shape[-1] != columns:
             raise GaitFileError(f"{self.source}: field {key!r} needs {columns} columns")
+        if rows is not None and array.shape[0] != rows:
+            raise GaitFileError(f"{self.source}: field {key!r} needs {rows} rows (one per node)")
         if not np.isfinite(array).all():
             raise GaitFileError(f"{self.source}: field {key!r} holds non-finite numbers")
         return array

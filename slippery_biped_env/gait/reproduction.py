@@ -65,7 +65,12 @@ class StepRecord:
 
 @dataclass
 class Walk:
-    """A walking trial: the steps taken and how it ended."""
+    """A walking trial: the steps taken and how it ended.
+
+    ``fell`` is true when the trial ended early: a fall (centre of mass too low, no touchdown)
+    or a physics fault of the rigid model (``fault`` then names it, e.g. double support, which a
+    real robot would meet as a stumble). Only touchdowns that swap the stance leg are steps.
+    """
 
     gait: str
     mu: float
@@ -73,10 +78,16 @@ class Walk:
     steps: list[StepRecord] = field(default_factory=list)
     fell: bool = False
     reason: str = ""
+    fault: str | None = None
 
     @property
     def walked(self) -> int:
         return len(self.steps)
+
+    def walks_forward(self, step_length_m: float, steps: int) -> bool:
+        """Took ``steps`` steps and advanced at least half a nominal step length per step."""
+        progress = sum(s.progress for s in self.steps)
+        return self.walked >= steps and progress >= 0.5 * step_length_m * self.walked
 
     def steady(self, window: int = 10) -> list[StepRecord]:
         return self.steps[-window:]
@@ -106,7 +117,7 @@ def walk(sim: HybridSimulator, gait: Gait, mu: float, steps: int, controller: st
     chart = PoincareMap(sim)
     sim.reset_at_touchdown(*gait.pre_impact, gait.stance_leg)
     if sim.fault is not None:
-        result.fell, result.reason = True, sim.fault.reason
+        result.fell, result.reason, result.fault = True, sim.fault.reason, sim.fault.reason
         return result
     biped = sim.biped
     last_time, last_totals = 0.0, sim.totals
@@ -116,14 +127,15 @@ def walk(sim: HybridSimulator, gait: Gait, mu: float, steps: int, controller: st
         outcome = sim.advance(0.01)
         if outcome.fault is not None:
             result.fell, result.reason = True, outcome.fault.reason
+            result.fault = outcome.fault.reason
             return result
         if sim.time - last_time > MAX_STEP_S:
             result.fell, result.reason = True, "no touchdown"
             return result
         for event in outcome.events:
             edges.append(event.edge)
-            if not event.is_impact:
-                continue
+            if not event.is_impact or event.stance_after == event.stance_before:
+                continue  # a step is a touchdown of the other foot
             before = biped.evaluate(event.q_before, event.qd_before)
             after = biped.evaluate(event.q_after, event.qd_after)
             if before.com[1] < FALL_HEIGHT_M:
@@ -186,7 +198,8 @@ class Reproduction:
             ],
         }
         paths = (directory / "reproduction.md", directory / "reproduction.json")
-        for path, text in zip(paths, (self.markdown(), json.dumps(data, indent=1)), strict=True):
+        text_json = json.dumps(data, indent=1, allow_nan=False)
+        for path, text in zip(paths, (self.markdown(), text_json), strict=True):
             _write_atomically(path, text)
         return paths
 
@@ -194,6 +207,7 @@ class Reproduction:
 def _write_atomically(path: Path, text: str) -> None:
     with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
         f.write(text)
+    Path(f.name).chmod(0o644)
     os.replace(f.name, path)
 
 
@@ -239,21 +253,17 @@ def reproduce(
         rows.append({"claim": claim, "paper": paper, "simulation": simulation, "holds": verdict})
 
     row(
-        f"sticky gait on slippery ground (mu = {design_mu}) falls",
+        f"sticky gait on slippery ground (mu = {design_mu}) fails to walk",
         "falls",
-        f"falls after {sticky_slippery.walked} steps ({sticky_slippery.reason})"
-        if sticky_slippery.fell
-        else f"walks {sticky_slippery.walked} steps",
-        sticky_slippery.fell,
+        _ending(sticky_slippery),
+        not sticky_slippery.walks_forward(sticky.step_length_m, steps),
     )
     for trial, ground in ((on_ice, "slippery"), (on_dry, "sticky")):
         row(
             f"slippery gait walks on {ground} ground (mu = {trial.mu})",
             "walks",
-            f"fell after {trial.walked} steps ({trial.reason})"
-            if trial.fell
-            else f"walked {trial.walked} steps",
-            not trial.fell,
+            _ending(trial),
+            trial.walks_forward(slippery.step_length_m, steps),
         )
     if on_ice.fell or on_dry.fell:
         return Reproduction(rows, list(walks.values()), _settings(speed, steps, controller))
@@ -310,7 +320,9 @@ def reproduce(
         loss_ice < loss_dry,
     )
     for gait in (sticky, slippery):
-        walking = [mu for mu in sweep if walks[(gait.name, mu)].walked >= steps]
+        walking = [
+            mu for mu in sweep if walks[(gait.name, mu)].walks_forward(gait.step_length_m, steps)
+        ]
         row(
             f"friction range where {gait.name} walks {steps} steps",
             "sticky: dry only; slippery: all surfaces",
@@ -318,6 +330,13 @@ def reproduce(
             None,
         )
     return Reproduction(rows, list(walks.values()), _settings(speed, steps, controller))
+
+
+def _ending(trial: Walk) -> str:
+    if not trial.fell:
+        return f"walked {trial.walked} steps, {sum(s.progress for s in trial.steps):.2f} m"
+    kind = "physics fault" if trial.fault else "fall"
+    return f"stopped after {trial.walked} steps ({kind}: {trial.reason})"
 
 
 def _ranges(walking: list[float], sweep: tuple[float, ...]) -> str:

@@ -267,7 +267,11 @@ class HermiteSimpson:
         opti.subject_to(opti.bounded(-pitch, phase.q[self.pitch_dof, :].T, pitch))
         for dof, (lowest, highest) in self.joint_ranges:
             opti.subject_to(opti.bounded(lowest, phase.q[dof, :].T, highest))
-        opti.subject_to(swing_pos[1, 1:-1].T >= 0)
+        # The swing foot stays above the ground between lift-off (the step's first node) and
+        # touchdown (its last); a junction between phases is the last node of the earlier one.
+        last = phase is self.phases[-1]
+        first = phase is self.phases[0]
+        opti.subject_to(swing_pos[1, (1 if first else 0) : (-1 if last else None)].T >= 0)
 
     def _boundary_constraints(self, mu: float) -> None:
         opti, problem = self.opti, self.problem
@@ -289,7 +293,8 @@ class HermiteSimpson:
         opti.subject_to(swing_end[1] == 0)
         opti.subject_to(swing_vel_end[1] <= -problem.min_touchdown_speed_mps)
         opti.subject_to(step_length == problem.speed_mps * self.step_duration)
-        # Swing clearance at the middle of the step (the middle node of the longest phase).
+        # Swing clearance, at least, at the middle node of the longest phase (mid-step for the
+        # sticky gait, about 60 % into the step for the slippery one).
         longest = max(self.phases, key=lambda p: p.nodes)
         _, _, _, _, swing_mid, _ = self.node_terms(
             longest.q[:, longest.nodes // 2],

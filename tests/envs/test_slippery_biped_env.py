@@ -11,6 +11,8 @@ from gymnasium.utils.env_checker import check_env
 
 import slippery_biped_env  # noqa: F401  (registers the env)
 from slippery_biped_env.envs.slippery_biped import INFO_KEYS
+from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.hybrid import FAULT_REASONS
 
 REWARD_KEYS = ("reward_progress", "reward_survival", "reward_energy")
 
@@ -129,6 +131,34 @@ def test_zero_residual_is_the_reference_and_walks_thirty_steps_on_dry_ground():
     env.close()
 
 
+def test_a_fall_terminates_with_its_reason_and_the_time_limit_truncates():
+    limp = gym.make("SlipperyBiped-v0", action_mode="torque", friction=1.0)
+    limp.reset(seed=0)
+    for _ in range(500):
+        _, _, terminated, truncated, info = limp.step(np.zeros(4))  # no torque: it falls
+        if terminated:
+            break
+    assert terminated and not truncated
+    assert info["termination_reason"] in FALL_REASONS + tuple(FAULT_REASONS)
+    assert info["reward_survival"] == 0.0
+    limp.close()
+    short = gym.make("SlipperyBiped-v0", friction=1.0, gait="sticky-0.30", max_episode_steps=5)
+    short.reset(seed=0)
+    for _ in range(5):
+        _, _, terminated, truncated, info = short.step(np.zeros(4))
+    assert truncated and not terminated and info["termination_reason"] is None
+    short.close()
+
+
+def test_reset_info_counts_the_starting_impact(env):
+    _, info = env.reset(seed=0)
+    assert info["events"][0]["edge"].startswith("I:")
+    assert info["impact_loss"] > 0.0
+    sim = env.unwrapped._physics.sim
+    assert abs(sim.foot_position(sim.stance_leg)[0]) < 1e-12  # the first stance foot at x = 0
+    assert -0.2 < info["x_position"] < 0.0  # the hip still behind it
+
+
 def test_bad_input_is_named(env):
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"shape \(4,\)"):
@@ -187,7 +217,10 @@ def test_rgb_rendering_shows_the_robot_and_the_patches():
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 10  # not a blank image
-    plain = gym.make("SlipperyBiped-v0", render_mode="rgb_array", width=160, height=120)
-    plain.reset(seed=0)
+    plain = gym.make(
+        "SlipperyBiped-v0", render_mode="rgb_array", friction=0.1, width=160, height=120
+    )
+    plain.reset(seed=0)  # the same start: only the patch differs
+    np.testing.assert_array_equal(plain.unwrapped._physics.sim.q, env.unwrapped._physics.sim.q)
     assert np.abs(frame.astype(int) - plain.render().astype(int)).sum() > 0  # the patch shows
     env.close(), plain.close()

@@ -34,6 +34,16 @@ def test_round_trip_is_exact(gait, tmp_path):
         (lambda d: d["orbit"][0].update(domain="skating"), "orbit\\[0\\].domain"),
         (lambda d: d["orbit"][0]["q"][0].__setitem__(0, "x"), "orbit\\[0\\].q' must be numeric"),
         (lambda d: d.update(impact="bounce"), "'impact' must be one of"),
+        (lambda d: d["orbit"][0].update(u=[r[:2] for r in d["orbit"][0]["u"]]), "needs 4 columns"),
+        (lambda d: d["orbit"][0].update(q=d["orbit"][0]["q"][:-1]), "rows"),
+        (lambda d: d["orbit"][0].update(time=d["orbit"][0]["time"][::-1]), "must increase"),
+        (lambda d: d["post_impact"].update(q=d["post_impact"]["q"][:6]), "needs 7 columns"),
+        (lambda d: d.update(stance_leg="middle"), "'stance_leg' must be one of"),
+        (lambda d: d.update(impact="slip"), "does not match the first domain"),
+        (lambda d: d.update(robot="amber9"), "unknown robot"),
+        (lambda d: d["orbit"][0].update(domain="flight"), "no flight phase"),
+        (lambda d: d.update(alpha=[[str(v) for v in r] for r in d["alpha"]]), "must be numeric"),
+        (lambda d: d["analysis"].pop("total_mass_kg"), "analysis.total_mass_kg"),
     ],
 )
 def test_malformed_files_are_named(gait, tmp_path, change, message):

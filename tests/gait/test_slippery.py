@@ -69,7 +69,7 @@ def test_shipped_slippery_gaits_slip_and_walk_on_any_ground(io_simulator, name):
 def test_reduced_reproduction_sticky_falls_where_slippery_walks():
     table = reproduce(steps=8, sweep=(0.1, 1.0), convergence_steps=8, progress=False)
     verdicts = {row["claim"]: row["holds"] for row in table.rows}
-    assert verdicts["sticky gait on slippery ground (mu = 0.1) falls"] == "yes"
+    assert verdicts["sticky gait on slippery ground (mu = 0.1) fails to walk"] == "yes"
     assert verdicts["slippery gait walks on slippery ground (mu = 0.1)"] == "yes"
     assert verdicts["slippery gait walks on sticky ground (mu = 1.0)"] == "yes"
     assert "| claim | paper | simulation | holds |" in table.markdown()
