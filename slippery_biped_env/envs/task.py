@@ -78,12 +78,12 @@ class WalkingTask:
             return "hip_too_low"
         if abs(q_s[2]) > self.max_pitch_rad:
             return "torso_pitch"
-        if np.min(features.knee_heights) < 0.0:
+        if features.knee_heights.min() < 0.0:
             return "knee_on_ground"
         if features.torso_top_height < 0.0:
             return "torso_on_ground"
         low, high = physics.joint_ranges[physics.sim.stance_leg]
         joints = q_s[physics.n_base :]
-        if np.any(joints < low) or np.any(joints > high):
+        if ((joints < low) | (joints > high)).any():
             return "joint_limit"
         return None

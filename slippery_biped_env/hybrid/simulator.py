@@ -47,6 +47,7 @@ from slippery_biped_env.hybrid.terrain import FrictionField
 __all__ = ["HybridSimulator", "Observation", "SimulationFault", "Trajectory"]
 
 _FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
+_NO_HITS = np.zeros(0, dtype=np.intp)
 _GROUND_TOL = 1e-9  # m and m/s: how far a start may be from the contact it claims
 
 
@@ -366,11 +367,14 @@ class HybridSimulator:
             integrate.evaluate()
             states, guards, errors = integrate.outputs
             crossed = guards <= 0
-            # After the first step every guard must be positive, except a touchdown guard that
-            # entered at zero; later, a guard fires when it goes from positive to non-positive.
-            crossed[:, 0] &= (self._guards > 0) | functions.entry_strict
-            crossed[:, 1:] &= guards[:, :-1] > 0
-            hits = np.flatnonzero(crossed.any(axis=0))
+            if crossed.any():  # (the common case, every guard positive throughout, skips this)
+                # After the first step every guard must be positive, except a touchdown guard that
+                # entered at zero; later, a guard fires when it goes from positive to non-positive.
+                crossed[:, 0] &= (self._guards > 0) | functions.entry_strict
+                crossed[:, 1:] &= guards[:, :-1] > 0
+                hits = np.flatnonzero(crossed.any(axis=0))
+            else:
+                hits = _NO_HITS
             checked = n_sub if hits.size == 0 else int(hits[0]) + 1
             worst = float(errors[0, :checked].max())
             # The compiled error norm (an fmax) skips a NaN; a NaN state stays NaN once it appears.
