@@ -23,6 +23,7 @@ simulation with a named :class:`~.events.Fault`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -53,6 +54,10 @@ _GROUND_TOL = 1e-9  # m and m/s: how far a start may be from the contact it clai
 
 class SimulationFault(RuntimeError):
     """Raised when advancing a simulation that a fault has already ended."""
+
+
+class _Halt(Exception):
+    """Unwinds a transition in progress once a fault is set (caught at the public entry points)."""
 
 
 @dataclass(frozen=True)
@@ -275,10 +280,12 @@ class HybridSimulator:
         self._check_swing_clear(swing.position[1], swing.velocity[1])
         self._mu = self.friction.mu_at(stance.position[0])
         slip_velocity = stance.velocity[0]
-        if abs(slip_velocity) <= _GROUND_TOL:
-            self._resolve_at_rest(Domain.STICK, smooth_edge=False)
-        else:
-            self._enter(Domain.slip(int(np.sign(slip_velocity))), Domain.STICK, log_edge=False)
+        with contextlib.suppress(_Halt):  # a fault at the start: reported, the state kept
+            if abs(slip_velocity) <= _GROUND_TOL:
+                self._resolve_at_rest(Domain.STICK, smooth_edge=False)
+            else:
+                sliding = Domain.slip(int(np.sign(slip_velocity)))
+                self._enter(sliding, Domain.STICK, log_edge=False)
         return self._take_pending()
 
     def reset_at_touchdown(
@@ -301,7 +308,8 @@ class HybridSimulator:
                 f"{swing.position[1]:.3e} m, vertical velocity {swing.velocity[1]:.3e} m/s"
             )
         self._domain = Domain.STICK
-        self._impact(self.swing_leg)
+        with contextlib.suppress(_Halt):
+            self._impact(self.swing_leg)
         return self._take_pending()
 
     def _begin(self, q: np.ndarray, qd: np.ndarray, stance_leg: str, time: float) -> None:
@@ -310,6 +318,7 @@ class HybridSimulator:
         self._h = self.max_substep  # a run must not depend on the step size of the last one
         self._held = np.zeros(self._m)
         self._boundary = _FAR
+        self._mu = self.friction.default_mu
         self._stance = stance_leg
         self._domain = Domain.STICK
         self._impact_loss = 0.0
@@ -339,7 +348,10 @@ class HybridSimulator:
         start_loss = self._impact_loss
         end_time = self._time + duration
         while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
-            self._integrate_until(end_time)
+            try:
+                self._integrate_until(end_time)
+            except _Halt:
+                break
         if self._fault is None:
             self._time = end_time  # absorb round-off of the substep sums
         delta = self._x[2 * self._n :] - start_accounts
@@ -376,6 +388,17 @@ class HybridSimulator:
             else:
                 hits = _NO_HITS
             checked = n_sub if hits.size == 0 else int(hits[0]) + 1
+            lifting = functions.entry_strict | (self._guards > 0) | (guards[:, 0] > 0)
+            if not lifting.all() and (hits.size == 0 or hits[0] > 0):
+                # A foot that entered at ground level (just lifted off) is back at or below it
+                # after one step: it returns within that step. Shorten the step until the foot
+                # is seen above the ground, so that its next landing is located like any other.
+                if h > self.min_substep:
+                    self._h = max(self.min_substep, 0.2 * h)
+                    continue
+                guard = functions.guard_names[int(np.flatnonzero(~lifting)[0])]
+                self._handle(guard)  # it never rises: it lands again at once
+                return
             worst = float(errors[0, :checked].max())
             # The compiled error norm (an fmax) skips a NaN; a NaN state stays NaN once it appears.
             if not np.isfinite(states[:, checked - 1]).all():
@@ -490,7 +513,11 @@ class HybridSimulator:
                     )
                 return
             if observation.contact_force[1] <= 0:  # with J_z D^-1 Jt^T > 0: the foot lifts
-                self._liftoff(domain)
+                # from the slip it was already in (a start, a slipping impact), or from stick
+                origin = domain if not log_edge or before is domain else before
+                self._domain, self._mu, self._boundary = previous
+                self._domain = origin
+                self._liftoff(origin)
                 return
         if log_edge and before is not domain:
             self._log(state_before, before, edge_name(before, domain, impact=False))
@@ -732,12 +759,13 @@ class HybridSimulator:
             )
 
     def _set_fault(self, reason: str, detail: str) -> None:
-        """End the simulation; the fault is logged as an event ``fault:<reason>`` too."""
-        if self._fault is not None:
-            return
-        state = self._snapshot()
-        self._fault = Fault(reason=reason, time=self._time, detail=detail)
-        self._log(state, self._domain, f"fault:{reason}")
+        """End the simulation, logged as the event ``fault:<reason>``; stops the transition in
+        progress (no later step of it may change the state or log more events)."""
+        if self._fault is None:
+            state = self._snapshot()
+            self._fault = Fault(reason=reason, time=self._time, detail=detail)
+            self._log(state, self._domain, f"fault:{reason}")
+        raise _Halt
 
     def _take_pending(self) -> list[Event]:
         pending, self._pending = self._pending, []

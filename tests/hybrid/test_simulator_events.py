@@ -180,6 +180,23 @@ def test_zeno_chattering_is_detected(amber, make_pd_simulator):
     sim.reset(q, qd, "left")
     run(sim, 2.0)
     assert sim.fault is not None and sim.fault.reason == "zeno"
+    assert sim.events[-1].edge == "fault:zeno"  # the transition in progress stopped there
+    assert sim.domain is sim.events[-1].domain_after
+
+
+def test_a_foot_that_barely_lifts_off_cannot_sink_into_the_ground(amber, make_pd_simulator):
+    """After an impact the trailing foot may rise at mm/s and come back within one step; its
+    landing must still be found (here it once sank 4 cm unnoticed)."""
+    sim = make_pd_simulator(kd=0.0, friction=0.2, targets=REACHING_POSTURE, record=True)
+    q, qd = stance_state(amber, REACHING_POSTURE)
+    sim.reset(q, qd, "left")
+    run(sim, 1.0)
+    trajectory = sim.trajectory()
+    heights = [
+        amber.evaluate(q, q * 0).feet["right" if stance == "left" else "left"].position[1]
+        for q, stance in zip(trajectory.q, trajectory.stance_leg, strict=True)
+    ]
+    assert min(heights) > -1e-6
 
 
 class _NaNController:
@@ -224,9 +241,10 @@ def test_start_at_touchdown_applies_the_impact_under_the_new_friction(amber, mak
 
 def test_event_log_uses_only_the_graph_edges(amber, make_pd_simulator):
     edges = set()
-    for mu in (0.2, 0.5, 1.0):
-        sim = make_pd_simulator(kd=0.0, friction=mu)
-        q, qd = stance_state(amber, POSTURE)
+    starts = [(POSTURE, None), (REACHING_POSTURE, [-0.3, 0, 0, 0, 0, 0, 0])]
+    for (posture, velocity), mu in itertools.product(starts, (0.2, 0.5, 1.0)):
+        sim = make_pd_simulator(kd=0.0, friction=mu, targets=posture)
+        q, qd = stance_state(amber, posture, velocity=velocity)
         sim.reset(q, qd, "left")
         events = run(sim, 1.5)
         assert all(a.time <= b.time for a, b in itertools.pairwise(events))

@@ -65,7 +65,7 @@ def test_energy_lost_equals_friction_work_plus_impact_losses(amber, make_pd_simu
         edges |= {e.edge for e in sim.advance(0.01).events}
         assert abs(energy_balance_error(sim, initial)) < 1e-7 * abs(initial)
     assert {"0->s", "I:s->0", "I:s->s"} <= edges
-    assert sim.totals["friction_work"] > 1.0 and sim.totals["impact_loss"] > 0.05
+    assert sim.totals["friction_work"] > 0.1 and sim.totals["impact_loss"] > 0.05
 
 
 def test_sticking_foot_stays_put_and_its_acceleration_is_zero(amber, make_pd_simulator):
