@@ -397,7 +397,13 @@ class HybridSimulator:
                     self._h = max(self.min_substep, 0.2 * h)
                     continue
                 guard = functions.guard_names[int(np.flatnonzero(~lifting)[0])]
-                self._handle(guard)  # it never rises: it lands again at once
+                if guard == "touchdown":  # the old stance foot does not leave the ground
+                    self._set_fault(
+                        "double_support",
+                        f"the {self.swing_leg} foot, just off the ground, is back on it within"
+                        f" {h:.1e} s",
+                    )
+                self._handle(guard)  # a foot in flight that never rises: it lands at once
                 return
             worst = float(errors[0, :checked].max())
             # The compiled error norm (an fmax) skips a NaN; a NaN state stays NaN once it appears.
