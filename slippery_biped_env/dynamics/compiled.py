@@ -23,6 +23,7 @@ import subprocess
 import tempfile
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -115,8 +116,10 @@ class CompiledFunction:
     """A CasADi function bound to numpy buffers: ``f(*inputs)`` returns copies of the outputs.
 
     ``inputs[i]`` and ``outputs[i]`` are the bound arrays themselves (column-major, shaped like the
-    CasADi arguments, column vectors flattened to 1-D). A hot loop may write into ``inputs``, call
-    :meth:`evaluate` and read ``outputs`` without any allocation.
+    CasADi arguments, column vectors flattened to 1-D); ``arg.<name>`` and ``res.<name>`` are the
+    same arrays under the function's argument and result names, so callers never depend on their
+    order. A hot loop may write into ``inputs``, call :meth:`evaluate` and read ``outputs`` without
+    any allocation.
     """
 
     def __init__(self, function: ca.Function, *, compile: bool = True):
@@ -142,6 +145,8 @@ class CompiledFunction:
         self.name = function.name()
         self.inputs = [self._buffer(function.size_in(i)) for i in range(function.n_in())]
         self.outputs = [self._buffer(function.size_out(i)) for i in range(function.n_out())]
+        self.arg = SimpleNamespace(**dict(zip(function.name_in(), self.inputs, strict=True)))
+        self.res = SimpleNamespace(**dict(zip(function.name_out(), self.outputs, strict=True)))
         self._buffers, self._evaluate = self.function.buffer()
         for i, array in enumerate(self.inputs):
             self._buffers.set_arg(i, _raw(array))  # type: ignore[call-arg]

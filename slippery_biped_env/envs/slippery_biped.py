@@ -33,6 +33,8 @@ INFO_KEYS = (
     "mu",
     "events",
     "contact_force",
+    "contact_forces",
+    "foot_modes",
     "torque",
     "reference_torque",
     "motor_work",
@@ -113,9 +115,12 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ## Info
     Every ``reset`` and ``step`` returns these keys (step quantities cover the control period
     just taken; instantaneous ones are at its end; torques in stance order):
-    ``x_position`` (hip, m), ``x_velocity`` (hip, m/s), ``domain`` (``"stick"``, ``"slip"`` or
-    ``"flight"``), ``stance_leg``, ``mu`` (under the stance foot), ``events`` (this period's graph
-    edges with their times), ``contact_force`` ((lambda_x, lambda_z) at the stance foot, N),
+    ``x_position`` (hip, m), ``x_velocity`` (hip, m/s), ``domain`` (``"stick"``, ``"slip"``,
+    ``"flight"`` or ``"double"``: both feet on the ground), ``stance_leg``, ``mu`` (under the
+    stance foot), ``events`` (this period's graph edges with their times), ``contact_force``
+    ((lambda_x, lambda_z) at the stance foot, N), ``contact_forces`` (2 x 2: the same for the
+    stance foot, then the other foot; zero for a foot off the ground), ``foot_modes`` (per foot,
+    stance first: ``"stick"``, ``"slip"`` or ``"flight"`` for a foot off the ground),
     ``torque`` (applied, saturated, N m), ``reference_torque`` (the reference controller alone;
     zeros in torque mode), ``motor_work``, ``positive_work``, ``friction_work``, ``impact_loss``
     (J, this period), ``energy`` (kinetic + potential now, J), ``slip_distance`` (m, this
@@ -131,10 +136,12 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ## Episode End
     ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below 0.55 m),
     ``torso_pitch`` (beyond 0.6 rad), ``knee_on_ground``, ``torso_on_ground``, ``joint_limit``)
-    or a physics fault (``painleve``, ``zeno``, ``double_support``, ``non_finite``,
-    ``step_underflow``; flight is simulated, not a fault). ``truncated`` only by the time limit
-    of the registration:
-    3000 steps (30 s at the default 10 ms control period, 30 or more walking steps).
+    or a physics fault (one of :data:`slippery_biped_env.hybrid.FAULT_REASONS`: ``painleve``,
+    ``zeno``, ``contact_inconsistent``, ``contact_ambiguous``, ``contact_redundant``,
+    ``impact_inconsistent``, ``impact_ambiguous``, ``non_finite``, ``step_underflow``,
+    ``stalled``; flight and double support are simulated, not faults). ``truncated`` only by
+    the time limit of the registration: 3000 steps (30 s at the default 10 ms control period,
+    30 or more walking steps).
 
     ## Arguments
     ``gym.make("SlipperyBiped-v0", **kwargs)``:
@@ -160,7 +167,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``physics`` | ``"hybrid"`` | the exact hybrid simulator (the MuJoCo backend comes later) |
 
     ## Version History
-    - v0: first version.
+    - v0: first version. Since 0.2: double support is simulated (both feet on the ground, each
+      sticking, slipping or leaving; two-contact impacts; grazing touchdowns are no impacts), so
+      ``info["domain"]`` may be ``"double"``, ``info`` gains ``contact_forces`` and
+      ``foot_modes``, and the ``double_support`` fault is gone; faults that are not Painleve's
+      have names of their own.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 100}  # noqa: RUF012
@@ -387,6 +398,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "mu": sim.mu,
             "events": [{"time": e.time, "edge": e.edge} for e in events],
             "contact_force": np.zeros(2) if flying else observation.contact_force,
+            "contact_forces": observation.contact_forces,
+            "foot_modes": tuple(mode.kind for mode in sim.foot_modes),
             "torque": observation.torque,
             "reference_torque": observation.reference_torque
             if self.action_mode == "residual"

@@ -12,6 +12,11 @@ With the stance foot on the ground, ``D qdd + H = B u + J_x^T lambda_x + J_z^T l
   inconsistent or indeterminate;
 * flight: no contact force.
 
+* double support (both feet on the ground, :func:`double_support_dynamics`): per foot, a sticking
+  foot keeps ``J qdd + Jdot qd = 0`` (both rows), a slipping one ``J_z qdd + Jdot_z qd = 0`` with
+  ``lambda_x = -sigma mu lambda_z``; the four forces solve one 4x4 linear system whose determinant
+  generalises the Painleve quantity.
+
 Each is affine in the torque u, and is returned in that form, ``qdd = f + G u`` and
 ``lambda = lambda_0 + Lambda_u u``, because the IO-linearising controller and the gait optimiser
 need exactly that split. The impact laws (perfectly inelastic, sticking or slipping) are here too.
@@ -24,13 +29,16 @@ from dataclasses import dataclass
 from typing import TypeVar
 
 import casadi as ca
+import numpy as np
 
 from slippery_biped_env.hybrid.domains import Domain
 
 __all__ = [
     "AffineDomainDynamics",
     "Impact",
+    "contact_impulse",
     "domain_dynamics",
+    "double_support_dynamics",
     "slipping_impact",
     "sticking_impact",
 ]
@@ -157,3 +165,86 @@ def slipping_impact(
     normal = -(jac_z @ qd_minus) / painleve
     impulse = ca.vertcat(-slip_direction * mu * normal, normal)
     return Impact(impulse=impulse, qd_plus=qd_minus + inv_jt * normal, painleve=painleve)
+
+
+def double_support_dynamics(
+    mass_matrix: ca.SX,
+    bias: ca.SX,
+    actuation: ca.SX | ca.DM,
+    jacobians: tuple[ca.SX, ca.SX],
+    jacobian_dot_qds: tuple[ca.SX, ca.SX],
+    mu: ca.SX,
+    sticking: ca.SX,
+    slip_direction: ca.SX,
+    in_contact: ca.SX | None = None,
+) -> AffineDomainDynamics:
+    """Affine dynamics with both feet on the ground (foot 0 the stance foot, foot 1 the other).
+
+    ``mu``, ``sticking`` and ``slip_direction`` hold one entry per foot: ``sticking[i]`` is 1 for a
+    sticking foot and 0 for a slipping one (then ``slip_direction[i]`` = sigma). ``in_contact[i]``
+    (default 1) set to 0 takes foot i off the ground (its force rows become ``lambda_i = 0``), so
+    one function also solves every candidate mode with one foot in the air, under the same
+    controller labelling. With
+    ``a = D^-1 (B u - H)``, ``J`` the stacked 4 x n Jacobian and ``W = J D^-1 J^T``, the forces
+    ``lambda = (lambda_x0, lambda_z0, lambda_x1, lambda_z1)`` solve ``A lambda = b`` where, per
+    foot,
+    the normal row is ``W_z lambda = -(J_z a + Jdot_z qd)`` and the tangential row is either the
+    same for x (sticking) or ``lambda_x + sigma mu lambda_z = 0`` (slipping). ``painleve`` is
+    ``det A``: it reduces to ``J_z D^-1 Jt^T`` when only one foot bears load and is positive for
+    two sticking feet (W is positive definite), so it vanishes exactly where the slip problem
+    becomes indeterminate.
+    """
+    m = actuation.shape[1]
+    jacobian = ca.vertcat(*jacobians)
+    jacobian_dot_qd = ca.vertcat(*jacobian_dot_qds)
+    solved = solve_spd(mass_matrix, ca.horzcat(actuation, -bias, jacobian.T))
+    inv_b, inv_h, inv_jt = solved[:, :m], solved[:, m], solved[:, m + 1 :]
+    delassus = jacobian @ inv_jt  # W = J D^-1 J^T, 4 x 4
+    rows, rhs_input, rhs_drift = [], [], []
+    for foot in range(2):
+        x_row, z_row = 2 * foot, 2 * foot + 1
+        stick = sticking[foot]
+        contact = 1 if in_contact is None else in_contact[foot]
+        tangential, free_x, free_z = ca.SX.zeros(1, 4), ca.SX.zeros(1, 4), ca.SX.zeros(1, 4)
+        tangential[x_row] = 1
+        tangential[z_row] = slip_direction[foot] * mu[foot]
+        free_x[x_row], free_z[z_row] = 1, 1
+        x_equation = stick * delassus[x_row, :] + (1 - stick) * tangential
+        rows += [
+            contact * x_equation + (1 - contact) * free_x,
+            contact * delassus[z_row, :] + (1 - contact) * free_z,
+        ]
+        for row, weight in ((x_row, contact * stick), (z_row, contact)):
+            rhs_input.append(-weight * (jacobian[row, :] @ inv_b))
+            rhs_drift.append(-weight * (jacobian[row, :] @ inv_h + jacobian_dot_qd[row]))
+    matrix = ca.vertcat(*rows)
+    force_input = ca.solve(matrix, ca.vertcat(*rhs_input))
+    force_drift = ca.solve(matrix, ca.vertcat(*rhs_drift))
+    return AffineDomainDynamics(
+        drift=inv_h + inv_jt @ force_drift,
+        input_matrix=inv_b + inv_jt @ force_input,
+        force_drift=force_drift,
+        force_input=force_input,
+        painleve=ca.det(matrix),
+    )
+
+
+def contact_impulse(
+    mass_matrix: np.ndarray, rows: np.ndarray, directions: np.ndarray, qd_minus: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The impulse that zeroes the velocity ``rows @ qd`` when applied along ``directions``.
+
+    The general inelastic impact with any set of contacts (numbers, MuJoCo order): ``rows`` (k x n)
+    are the velocities that become zero, ``directions`` (n x k) the generalised directions of the k
+    unknown impulse magnitudes ``c``: ``c = -(R D^-1 P)^-1 R qd-`` and ``qd+ = qd- + D^-1 P c``.
+    A sticking foot contributes ``R = J``, ``P = J^T`` (:func:`sticking_impact`); a slipping foot
+    ``R = J_z``, ``P = Jt^T`` with ``Jt = J_z - sigma mu J_x`` (:func:`slipping_impact`). Returns
+    ``(c, qd+, det(R D^-1 P))``; the determinant is the Painleve quantity of the impact.
+    """
+    inv_p = np.linalg.solve(mass_matrix, directions)
+    matrix = rows @ inv_p
+    determinant = float(np.linalg.det(matrix))
+    if not determinant > 0:  # a singular or sign-reversed impact problem: no unique impulse
+        return np.full(rows.shape[0], np.nan), np.full_like(qd_minus, np.nan), determinant
+    magnitudes = -np.linalg.solve(matrix, rows @ qd_minus)
+    return magnitudes, qd_minus + inv_p @ magnitudes, determinant

@@ -6,13 +6,19 @@ The paper's graph has two vertices, stick (``0``) and slip (``s``), and seven ed
 after it). The simulator adds a flight vertex (``f``, both feet in the air) reached by lift-off, so
 that a gait which hops is simulated rather than cut short; its edges are ``0->f``, ``s->f``,
 ``I:f->0`` and ``I:f->s``.
+
+Double support (both feet on the ground, as on ice when the trailing foot cannot leave) is the
+vertex ``d`` followed by the mode of the stance foot and of the other foot, for example ``d0s``
+(stance foot sticking, the other slipping). Its edges name both ends: a two-contact impact
+``I:s->d00``, a mode change of one foot ``d00->d0s``, a lift-off back to single support
+``d0s->s`` (the foot left on the ground becomes the stance foot).
 """
 
 from __future__ import annotations
 
 from enum import Enum
 
-__all__ = ["PAPER_EDGES", "Domain", "edge_name"]
+__all__ = ["PAPER_EDGES", "Domain", "FootModes", "edge_name", "vertex"]
 
 
 class Domain(Enum):
@@ -22,6 +28,7 @@ class Domain(Enum):
     SLIP_FORWARD = "slip_forward"
     SLIP_BACKWARD = "slip_backward"
     FLIGHT = "flight"
+    DOUBLE = "double"
 
     def __init__(self, value: str):
         # Fixed per member, read in the simulator's loop: computed once here.
@@ -30,7 +37,7 @@ class Domain(Enum):
 
     @property
     def kind(self) -> str:
-        """``"stick"``, ``"slip"`` or ``"flight"``: the name the environment reports."""
+        """``"stick"``, ``"slip"``, ``"flight"`` or ``"double"``: the name the env reports."""
         return self._kind
 
     @property
@@ -40,8 +47,9 @@ class Domain(Enum):
 
     @property
     def vertex(self) -> str:
-        """The vertex label in the paper's graph: ``0``, ``s`` (or ``f`` for flight)."""
-        return {"stick": "0", "slip": "s", "flight": "f"}[self._kind]
+        """The vertex label in the paper's graph: ``0``, ``s`` (``f`` for flight, ``d`` for double
+        support, which :func:`vertex` completes with the feet's modes)."""
+        return {"stick": "0", "slip": "s", "flight": "f", "double": "d"}[self._kind]
 
     @classmethod
     def slip(cls, direction: int) -> Domain:
@@ -55,6 +63,26 @@ class Domain(Enum):
 PAPER_EDGES = ("0->s", "s->0", "s->s", "I:0->0", "I:0->s", "I:s->0", "I:s->s")
 
 
-def edge_name(before: Domain, after: Domain, *, impact: bool) -> str:
+#: Per-foot modes in double support: (stance foot, other foot), each STICK or a slip domain.
+FootModes = tuple[Domain, Domain]
+
+
+def vertex(domain: Domain, modes: FootModes | None = None) -> str:
+    """The vertex label of ``domain``; in double support with both feet's modes (``d0s``)."""
+    if domain is not Domain.DOUBLE:
+        return domain.vertex
+    if modes is None:
+        raise ValueError("a double-support vertex needs both feet's modes")
+    return "d" + "".join(mode.vertex for mode in modes)
+
+
+def edge_name(
+    before: Domain,
+    after: Domain,
+    *,
+    impact: bool,
+    modes_before: FootModes | None = None,
+    modes_after: FootModes | None = None,
+) -> str:
     """The graph edge taken from ``before`` to ``after`` (``I:`` marks an impact)."""
-    return f"{'I:' if impact else ''}{before.vertex}->{after.vertex}"
+    return f"{'I:' if impact else ''}{vertex(before, modes_before)}->{vertex(after, modes_after)}"

@@ -12,11 +12,23 @@ __all__ = ["FAULT_REASONS", "AdvanceResult", "Event", "Fault"]
 
 #: Why a simulation can stop before its time is up. Each ends it; none is integrated through.
 FAULT_REASONS = {
-    "painleve": "the slip problem is inconsistent or indeterminate (J_z D^-1 Jt^T <= 0, "
-    "or no unique consistent slip direction)",
-    "zeno": "too many transitions in a short window (chattering)",
-    "double_support": "after an impact the old stance foot does not leave the ground",
+    "painleve": "the slip problem is inconsistent or indeterminate: its Painleve quantity "
+    "(J_z D^-1 Jt^T in single support, det A of the two-contact problem in double support) is not "
+    "positive, and no other contact mode is uniquely consistent",
+    "zeno": "events accumulate: more than the allowed number within the Zeno window (the detail "
+    "names the accumulating edge)",
+    "contact_inconsistent": "no contact mode (stick, slip either way, lift-off, per foot) is "
+    "consistent, although every Painleve quantity is positive",
+    "contact_ambiguous": "several contact modes are consistent and static friction does not "
+    "single one out (the rigid Coulomb problem has no unique solution)",
+    "contact_redundant": "both feet on the ground with dependent constraints (J D^-1 J^T "
+    "singular, as for a rod lying on both ends): the rigid forces are not unique",
+    "impact_inconsistent": "no impact outcome (landing foot sticking or sliding, the other foot "
+    "separating, sticking or sliding) is consistent",
+    "impact_ambiguous": "several distinct impact outcomes are consistent",
     "non_finite": "the state became NaN or infinite",
+    "stalled": "a guard keeps firing at the same instant and no transition clears it (a "
+    "degenerate contact configuration the rules cannot resolve)",
     "liftoff": "the stance foot left the ground and flight simulation is off",
     "step_underflow": "the integrator cannot meet its tolerance with its shortest step (contact "
     "forces growing without bound, as on the approach to a Painleve singularity)",
@@ -48,6 +60,10 @@ class Event:
     #: The simulator's running totals just after the event (work, slip, impact losses since the
     #: last reset), so that per-step figures end exactly at the step's impact.
     totals: dict[str, float] = field(default_factory=dict)
+    #: What each foot did before and does after the event, (stance foot, other foot) by the
+    #: labels of ``stance_before`` and ``stance_after``: STICK, a slip domain or FLIGHT (off).
+    modes_before: tuple[Domain, Domain] | None = None
+    modes_after: tuple[Domain, Domain] | None = None
 
     @property
     def is_impact(self) -> bool:

@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 
 from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
-from slippery_biped_env.hybrid.contact import domain_dynamics
+from slippery_biped_env.hybrid.contact import domain_dynamics, double_support_dynamics
 from slippery_biped_env.hybrid.controller import ControlContext, Controller
 from slippery_biped_env.hybrid.domains import Domain
 from slippery_biped_env.metrics import positive_power
@@ -51,10 +51,23 @@ GUARDS: dict[str, tuple[str, ...]] = {
     # slipping foot reaches a friction-patch boundary.
     "slip": ("stop", "liftoff", "painleve", "touchdown", "patch"),
     "flight": ("stance_touchdown", "touchdown"),
+    # Double support, per foot (stance foot first, then the other): the cone guards of a sticking
+    # foot, the slip-velocity and patch guards of a slipping one (each 1 where it does not apply),
+    # the normal force; then det A of the two-contact problem (the Painleve quantity).
+    "double": (
+        *(
+            f"{name}_{foot}"
+            for foot in ("stance", "other")
+            for name in ("slip_backward", "slip_forward", "stop", "liftoff", "patch")
+        ),
+        "painleve",
+    ),
 }
 
 #: Index of the Painleve quantity J_z D^-1 Jt^T among the slip guards.
 PAINLEVE_GUARD = GUARDS["slip"].index("painleve")
+#: Index of det A, the two-contact Painleve quantity, among the double-support guards.
+DOUBLE_PAINLEVE_GUARD = GUARDS["double"].index("painleve")
 
 #: Guards that may start at zero when their domain is entered but must be positive once it has
 #: run for one step (the foot must then slide in its direction, the force must push); any other
@@ -65,8 +78,26 @@ ENTRY_STRICT: dict[str, np.ndarray] = {
     for kind, names in GUARDS.items()
 }
 
-#: Representative domain of each kind (slip is built once with sigma as an input).
-_KIND_DOMAIN = {"stick": Domain.STICK, "slip": Domain.SLIP_FORWARD, "flight": Domain.FLIGHT}
+#: Representative domain of each kind (slip is built once with sigma as an input, double support
+#: once with each foot's mode as an input).
+_KIND_DOMAIN = {
+    "stick": Domain.STICK,
+    "slip": Domain.SLIP_FORWARD,
+    "flight": Domain.FLIGHT,
+    "double": Domain.DOUBLE,
+}
+#: Inputs after the state, by name; double support takes one mu, mode and boundary per foot.
+INPUT_NAMES = ("v", "mu", "sigma", "p", "x_b")
+DOUBLE_INPUT_NAMES = ("v", "mu", "contact", "stick", "sigma", "p", "x_b")
+#: Outputs of every ``observe`` function, in order (read by name through the bindings).
+OBSERVE_OUTPUTS = (
+    "torque",
+    "reference_torque",
+    "contact_forces",
+    "guards",
+    "qdd",
+    "feet_acceleration",
+)
 
 
 @dataclass
@@ -79,9 +110,15 @@ class DomainFunctions:
 
     * ``step(x, v, mu, sigma, p, x_b, h, tol) -> (x_next, guards_next, error)``
     * ``integrate(x, v, mu, sigma, p, x_b, h, tol) -> (states nx x N, guards ng x N, errors 1 x N)``
-    * ``observe(x, v, mu, sigma, p, x_b) -> (torque, reference_torque, contact_force, guards,
-      qdd, foot_acceleration)``, torques in stance order and after saturation, the stance foot's
-      acceleration ``J qdd + Jdot qd`` as (x, z).
+    * ``observe(x, v, mu, sigma, p, x_b) -> (torque, reference_torque, contact_forces, guards,
+      qdd, feet_acceleration)``, torques in stance order and after saturation, the contact forces
+      (lambda_x, lambda_z) of the stance foot then the other foot (zero where a foot is not in
+      contact), each foot's acceleration ``J qdd + Jdot qd`` as (x, z), stance foot first.
+
+    The double-support functions take ``(x, v, mu, contact, stick, sigma, p, x_b, ...)`` with two
+    entries (stance foot, other foot) in each of ``mu``, ``contact`` (1 on the ground, 0 in the
+    air: for solving candidate modes), ``stick`` (1 sticking, 0 slipping), ``sigma`` and ``x_b``.
+    Every input and output is reachable by name (``function.arg.mu``, ``.res.guards``).
     """
 
     stance_leg: str
@@ -111,30 +148,27 @@ def build_domain_functions(
     nx = 2 * n + len(ACCOUNTS)
     x = ca.SX.sym("x", nx)
     held = ca.SX.sym("v", m)
-    mu = ca.SX.sym("mu")
-    sigma = ca.SX.sym("sigma")
     params = ca.SX.sym("p", controller.parameter_count)
-    boundary = ca.SX.sym("x_b")
-    inputs = [held, mu, sigma, params, boundary]
-    names = ["v", "mu", "sigma", "p", "x_b"]
+    single = [held, ca.SX.sym("mu"), ca.SX.sym("sigma"), params, ca.SX.sym("x_b")]
+    double = [held, ca.SX.sym("mu", 2), ca.SX.sym("contact", 2), ca.SX.sym("stick", 2)]
+    double += [ca.SX.sym("sigma", 2), params, ca.SX.sym("x_b", 2)]
 
     functions: list[ca.Function] = []
     keys: list[tuple[str, str]] = []
     for stance_leg in biped.leg_names:
         labelling = biped.labellings[stance_leg]
         for kind, domain in _KIND_DOMAIN.items():
+            inputs, names = (
+                (double, DOUBLE_INPUT_NAMES) if kind == "double" else (single, INPUT_NAMES)
+            )
             base = f"{biped.mjmodel_name}_{stance_leg}_{kind}"
             rhs, observe = _closed_loop(biped, controller, labelling, domain, x, inputs, base)
-            core = _dopri_core(f"{base}_core", rhs, nx, 2 * n, inputs, names)
+            core = _dopri_core(f"{base}_core", rhs, nx, 2 * n, inputs, list(names))
             functions += [
-                _step(f"{base}_step", core, rhs, nx, inputs, names),
-                _integrate(f"{base}_integrate", core, rhs, nx, inputs, substeps, names),
+                _step(f"{base}_step", core, rhs, nx, inputs, list(names)),
+                _integrate(f"{base}_integrate", core, rhs, nx, inputs, substeps, list(names)),
                 ca.Function(
-                    f"{base}_observe",
-                    [x, *inputs],
-                    list(observe),
-                    ["x", *names],
-                    ["torque", "reference_torque", "contact_force", "guards", "qdd", "foot_acc"],
+                    f"{base}_observe", [x, *inputs], list(observe), ["x", *names], OBSERVE_OUTPUTS
                 ),
             ]
             keys.append((stance_leg, kind))
@@ -163,14 +197,33 @@ def _closed_loop(
     """The closed-loop right-hand side as a Function of (x, inputs), and observations at x."""
     sym = biped.symbolic
     n = biped.n
-    held, mu, sigma, params, boundary = inputs
     q, qd = sym.q, sym.qd
     stance = sym.feet[labelling.stance_leg]
     swing = sym.feet[labelling.swing_leg]
     actuation = ca.DM(sym.B)
-    dynamics = domain_dynamics(
-        sym.D, sym.H, actuation, stance.jacobian, stance.jacobian_dot_qd, domain, mu, sigma
-    )
+    if domain is Domain.DOUBLE:
+        held, mu, contact, stick, sigma, params, boundary = inputs
+        dynamics = double_support_dynamics(
+            sym.D,
+            sym.H,
+            actuation,
+            (stance.jacobian, swing.jacobian),
+            (stance.jacobian_dot_qd, swing.jacobian_dot_qd),
+            mu,
+            stick,
+            sigma,
+            contact,
+        )
+        # The controller keeps its single-support law: it sees the stance foot's own dynamics in
+        # its current mode (an IO-linearising law cannot invert the double-support dynamics,
+        # whose four constraints leave three degrees of freedom for four outputs).
+        control = _stance_foot_dynamics(sym, actuation, stance, mu[0], stick[0], sigma[0])
+    else:
+        held, mu, sigma, params, boundary = inputs
+        dynamics = domain_dynamics(
+            sym.D, sym.H, actuation, stance.jacobian, stance.jacobian_dot_qd, domain, mu, sigma
+        )
+        control = dynamics
     order, act_order = labelling.dof_order, labelling.actuator_order
     context = ControlContext(
         dynamics=sym,
@@ -180,10 +233,10 @@ def _closed_loop(
         qd_mujoco=qd,
         q=q[order],
         qd=qd[order],
-        drift=dynamics.drift[order],
-        input_matrix=dynamics.input_matrix[order, act_order],
-        mu=mu,
-        slip_direction=sigma,
+        drift=control.drift[order],
+        input_matrix=control.input_matrix[order, act_order],
+        mu=mu if domain is not Domain.DOUBLE else mu[0],
+        slip_direction=sigma if domain is not Domain.DOUBLE else sigma[0],
     )
     limits = biped.torque_limits[act_order]  # stance order
     low, high = ca.DM(limits[:, 0]), ca.DM(limits[:, 1])
@@ -196,11 +249,20 @@ def _closed_loop(
     qdd = dynamics.acceleration(applied_mujoco)
     force = dynamics.contact_force(applied_mujoco)
     power = (actuation.T @ qd) * applied_mujoco  # per actuator, W
-    slip_speed = sigma * stance.velocity[0] if domain.kind == "slip" else ca.SX(0)
+    if domain is Domain.DOUBLE:
+        # Per foot: sigma xd_s while slipping (0 while sticking), and its friction power.
+        slip_speeds = [
+            (1 - stick[i]) * sigma[i] * foot.velocity[0] for i, foot in enumerate((stance, swing))
+        ]
+        slip_speed = slip_speeds[0] + slip_speeds[1]
+        friction_power = mu[0] * force[1] * slip_speeds[0] + mu[1] * force[3] * slip_speeds[1]
+    else:
+        slip_speed = sigma * stance.velocity[0] if domain.kind == "slip" else ca.SX(0)
+        friction_power = mu * force[1] * slip_speed
     accounts = ca.vertcat(
         ca.sum1(power),
         positive_power(applied_mujoco, actuation.T @ qd),
-        mu * force[1] * slip_speed,
+        friction_power,
         slip_speed,
         ca.sumsqr(applied),
     )
@@ -216,17 +278,59 @@ def _closed_loop(
             swing.position[1],
             sigma * (boundary - stance.position[0]),
         )
+    elif domain is Domain.DOUBLE:
+        per_foot = []
+        for i, foot in enumerate((stance, swing)):
+            force_x, force_z, sticking = force[2 * i], force[2 * i + 1], stick[i]
+            per_foot += [
+                ca.if_else(sticking > 0.5, mu[i] * force_z - force_x, 1),
+                ca.if_else(sticking > 0.5, mu[i] * force_z + force_x, 1),
+                ca.if_else(sticking > 0.5, 1, sigma[i] * foot.velocity[0]),
+                force_z,
+                ca.if_else(sticking > 0.5, 1, sigma[i] * (boundary[i] - foot.position[0])),
+            ]
+        guards = ca.vertcat(*per_foot, dynamics.painleve)
     else:
         guards = ca.vertcat(stance.position[1], swing.position[1])
-    foot_acceleration = stance.jacobian @ qdd + stance.jacobian_dot_qd
+    feet_acceleration = ca.vertcat(
+        stance.jacobian @ qdd + stance.jacobian_dot_qd, swing.jacobian @ qdd + swing.jacobian_dot_qd
+    )
+    forces = force if domain is Domain.DOUBLE else ca.vertcat(force, ca.SX.zeros(2))
 
     state = ca.vertcat(q, qd, ca.SX.sym("w", x.shape[0] - 2 * n))
     derivative = ca.vertcat(qd, qdd, accounts)
     reference_saturated = _saturate(reference, low, high)
-    outputs = (applied, reference_saturated, force, guards, qdd, foot_acceleration)
+    outputs = (applied, reference_saturated, forces, guards, qdd, feet_acceleration)
     rhs = ca.Function(f"{name}_rhs", [state, *inputs], [derivative, guards])
     observe_fn = ca.Function("observe", [state, *inputs], list(outputs))
     return rhs, tuple(observe_fn(x, *inputs))
+
+
+def _stance_foot_dynamics(sym, actuation, stance, mu, stick, sigma):
+    """The stance foot's single-support dynamics in its mode (sticking, or slipping with sigma)."""
+    sticking = domain_dynamics(
+        sym.D, sym.H, actuation, stance.jacobian, stance.jacobian_dot_qd, Domain.STICK, mu
+    )
+    slipping = domain_dynamics(
+        sym.D,
+        sym.H,
+        actuation,
+        stance.jacobian,
+        stance.jacobian_dot_qd,
+        Domain.SLIP_FORWARD,
+        mu,
+        sigma,
+    )
+    return _Selected(
+        drift=ca.if_else(stick > 0.5, sticking.drift, slipping.drift),
+        input_matrix=ca.if_else(stick > 0.5, sticking.input_matrix, slipping.input_matrix),
+    )
+
+
+@dataclass(frozen=True)
+class _Selected:
+    drift: ca.SX
+    input_matrix: ca.SX
 
 
 # Dormand-Prince 5(4) tableau: nodes, stage coefficients, 5th-order weights (the last stage row)

@@ -13,7 +13,14 @@ event the simulator applies the transition of the paper's graph:
   friction cone, whether the foot sticks or slides back the other way (slip reversal);
 * ``I:*->0`` or ``I:*->s``: the swing foot touched down; the sticking impact law applies if its
   impulse lies in the cone, the slipping impact law otherwise; the legs are then relabelled;
-* lift-off (``0->f``, ``s->f``) when the normal force reaches zero, and flight until a foot lands.
+* lift-off (``0->f``, ``s->f``) when the normal force reaches zero, and flight until a foot lands;
+* double support (``I:s->d0s``, ``d00->d0s``, ``d0s->s``, ...): when a foot lands while the other
+  stays on the ground, both contacts are simulated, each foot sticking, slipping or leaving, with
+  the forces of the two-contact Coulomb problem. A foot that reaches the ground without moving
+  down is a grazing contact, not an impact.
+
+What happens at each event is decided by the pure functions of :mod:`.decisions`; this class
+carries the decisions out, keeps the state, and steps between events.
 
 Every entry into a domain is checked algebraically first (forces inside the cone, positive normal
 force, a consistent slip direction, a positive Painleve quantity), so a guard that starts at zero or
@@ -25,31 +32,44 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections import deque
 from dataclasses import dataclass
+from typing import NoReturn
 
-import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.hybrid.contact import slipping_impact, sticking_impact
+from slippery_biped_env.hybrid.contact import contact_impulse
 from slippery_biped_env.hybrid.controller import Controller, PassiveController
-from slippery_biped_env.hybrid.domains import Domain, edge_name
+from slippery_biped_env.hybrid.decisions import (
+    GROUND_TOL,
+    ContactOutcome,
+    ImpactOutcome,
+    Verdict,
+    choose_contact_modes,
+    choose_impact,
+    is_grazing,
+)
+from slippery_biped_env.hybrid.domains import Domain, FootModes, edge_name
+from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.events import AdvanceResult, Event, Fault
 from slippery_biped_env.hybrid.integrator import (
     ACCOUNTS,
+    DOUBLE_PAINLEVE_GUARD,
     PAINLEVE_GUARD,
     DomainFunctions,
     build_domain_functions,
 )
+from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
 from slippery_biped_env.hybrid.terrain import FrictionField
 
 __all__ = ["HybridSimulator", "Observation", "SimulationFault", "Trajectory"]
 
 _FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
 _NO_HITS = np.zeros(0, dtype=np.intp)
-_GROUND_TOL = 1e-9  # m and m/s: how far a start may be from the contact it claims
+_GROUND_TOL = GROUND_TOL  # m and m/s: how far a start may be from the contact it claims
+_AIRBORNE: FootModes = (Domain.FLIGHT, Domain.FLIGHT)
+_MAX_STALLS = 20  # guards handled at the same instant without leaving it: a stall
 
 
 class SimulationFault(RuntimeError):
@@ -61,26 +81,38 @@ class _Halt(Exception):
 
 
 @dataclass(frozen=True)
-class Trajectory:
-    """Recorded samples: one row per integration step or event, MuJoCo dof order."""
-
-    time: np.ndarray  # (N,), s
-    q: np.ndarray  # (N, n)
-    qd: np.ndarray  # (N, n)
-    stance_leg: list[str]
-    domain: list[Domain]
-
-
-@dataclass(frozen=True)
 class Observation:
     """Quantities at the current state (torques in stance order, after saturation)."""
 
     torque: np.ndarray  # N m, applied (controller + held input, saturated)
     reference_torque: np.ndarray  # N m, the controller alone, saturated
-    contact_force: np.ndarray  # (lambda_x, lambda_z) at the stance foot, N
+    contact_forces: np.ndarray  # (2, 2): (lambda_x, lambda_z) of the stance foot, the other, N
     guards: np.ndarray
     qdd: np.ndarray  # MuJoCo dof order
-    foot_acceleration: np.ndarray  # (x, z) of the stance foot, J qdd + Jdot qd, m/s^2
+    feet_acceleration: np.ndarray  # (2, 2): (x, z) of each foot, J qdd + Jdot qd, m/s^2
+
+    @property
+    def contact_force(self) -> np.ndarray:
+        """(lambda_x, lambda_z) at the stance foot, N."""
+        return self.contact_forces[0]
+
+    @property
+    def foot_acceleration(self) -> np.ndarray:
+        """(x, z) acceleration of the stance foot, m/s^2."""
+        return self.feet_acceleration[0]
+
+
+@dataclass(frozen=True)
+class _Snapshot:
+    """The state just before a transition, for its event record."""
+
+    time: float
+    q: np.ndarray
+    qd: np.ndarray
+    kinetic_energy: float
+    stance_leg: str
+    domain: Domain
+    modes: FootModes
 
 
 class HybridSimulator:
@@ -97,6 +129,11 @@ class HybridSimulator:
         simulate_flight: simulate lift-off and flight; if False, lift-off is a fault.
         zeno_window, zeno_max_events: more than ``zeno_max_events`` events within ``zeno_window``
             seconds is a Zeno (chattering) fault.
+        rebound_speed: m/s; an impact after which the other foot would leave the ground slower
+            than this holds that foot on the ground instead (double support). Such a foot lands
+            again within microseconds, again and again: the chattering sequence converges to
+            double support, and this takes its limit at once. The velocity it removes (a
+            D-orthogonal projection, so kinetic energy can only drop) is booked as impact loss.
         record: keep every substep's state, for plots and tests (:meth:`trajectory`).
 
     ``friction`` (a :class:`FrictionField`) may be replaced between resets: compiled functions
@@ -117,6 +154,7 @@ class HybridSimulator:
         simulate_flight: bool = True,
         zeno_window: float = 1e-3,
         zeno_max_events: int = 12,
+        rebound_speed: float = 1e-3,
         record: bool = False,
         compile: bool = True,
     ):
@@ -137,6 +175,11 @@ class HybridSimulator:
         self.simulate_flight = simulate_flight
         self.zeno_window = float(zeno_window)
         self.zeno_max_events = int(zeno_max_events)
+        if not (math.isfinite(rebound_speed) and rebound_speed >= 0):
+            raise ValueError(
+                f"rebound_speed must be a non-negative speed in m/s, not {rebound_speed}"
+            )
+        self.rebound_speed = float(rebound_speed)
         self.record = record
         self._functions: dict[tuple[str, str], DomainFunctions] = build_domain_functions(
             biped, self.controller, self.substeps_per_call, compile=compile
@@ -149,15 +192,20 @@ class HybridSimulator:
         self._time = 0.0
         self._stance = biped.leg_names[0]
         self._domain = Domain.STICK
-        self._mu = self.friction.default_mu
-        self._boundary = _FAR
+        #: Per-foot modes in double support (stance foot, other foot), with each foot's mu and
+        #: patch boundary ahead; in single support only the stance foot's entries are used.
+        self._modes: FootModes = (Domain.STICK, Domain.FLIGHT)
+        self._mu_feet = np.full(2, self.friction.default_mu)
+        self._boundaries = np.full(2, _FAR)
         self._guards = np.ones(len(self._domain_functions().guard_names))
         self._impact_loss = 0.0
-        self._events: list[Event] = []
-        self._recent_event_times: deque[float] = deque()
+        self._log_book = EventLog(zeno_window, zeno_max_events)
         self._fault: Fault | None = None
-        self._pending: list[Event] = []
-        self._samples: list[tuple[np.ndarray, np.ndarray, str, Domain]] = []
+        self._recorder = TrajectoryRecorder(self._n, record)
+        #: Index of a touchdown guard whose foot is known to rise from ground level although it
+        #: is not yet seen above it (round-off): it may stay non-positive until it turns positive.
+        self._separating: int | None = None
+        self._stalled, self._last_handled_time = 0, math.nan  # repeated events at one instant
         self._is_reset = False
 
     # ----------------------------------------------------------------- state and accessors
@@ -188,9 +236,35 @@ class HybridSimulator:
         return self._domain
 
     @property
+    def foot_modes(self) -> FootModes:
+        """What each foot does, (stance foot, other foot): ``STICK``, a slip domain, or ``FLIGHT``
+        for a foot off the ground."""
+        if self._domain is Domain.DOUBLE:
+            return self._modes
+        if self._domain is Domain.FLIGHT:
+            return _AIRBORNE
+        return (self._domain, Domain.FLIGHT)
+
+    @property
     def mu(self) -> float:
         """Friction coefficient under the stance foot."""
-        return self._mu
+        return float(self._mu_feet[0])
+
+    @property
+    def _mu(self) -> float:
+        return float(self._mu_feet[0])
+
+    @_mu.setter
+    def _mu(self, value: float) -> None:
+        self._mu_feet[0] = value
+
+    @property
+    def _boundary(self) -> float:
+        return float(self._boundaries[0])
+
+    @_boundary.setter
+    def _boundary(self, value: float) -> None:
+        self._boundaries[0] = value
 
     @property
     def fault(self) -> Fault | None:
@@ -199,7 +273,7 @@ class HybridSimulator:
     @property
     def events(self) -> list[Event]:
         """Every event since the last reset, in order."""
-        return list(self._events)
+        return list(self._log_book.events)
 
     @property
     def totals(self) -> dict[str, float]:
@@ -257,8 +331,9 @@ class HybridSimulator:
 
         The stance foot must touch the ground with zero normal velocity; it sticks if its
         tangential velocity is zero and the stick forces lie in the friction cone, and otherwise
-        slides (or a fault is reported if no consistent motion exists, e.g. Painleve). With
-        ``flight=True`` both feet must be in the air. Returns the events taken at the start.
+        slides (or a fault is reported if no consistent motion exists, e.g. Painleve). The other
+        foot is either above the ground, or on it at rest vertically (a double-support start).
+        With ``flight=True`` both feet must be in the air. Returns the events taken at the start.
         """
         q, qd = self._check_state(q, qd)
         if stance_leg not in self.biped.labellings:
@@ -271,22 +346,32 @@ class HybridSimulator:
                 raise ValueError("a flight start needs both feet above the ground")
             self._domain = Domain.FLIGHT
             self._refresh_guards()
-            return self._take_pending()
+            return self._log_book.take_pending()
         if abs(stance.position[1]) > _GROUND_TOL or abs(stance.velocity[1]) > _GROUND_TOL:
             raise ValueError(
                 f"the stance foot must be on the ground at rest vertically: height "
                 f"{stance.position[1]:.3e} m, vertical velocity {stance.velocity[1]:.3e} m/s"
             )
-        self._check_swing_clear(swing.position[1], swing.velocity[1])
+        both = abs(swing.position[1]) <= _GROUND_TOL and abs(swing.velocity[1]) <= _GROUND_TOL
+        if not both:
+            self._check_swing_clear(swing.position[1], swing.velocity[1])
+        sliding = abs(stance.velocity[0]) > _GROUND_TOL
         self._mu = self.friction.mu_at(stance.position[0])
-        slip_velocity = stance.velocity[0]
         with contextlib.suppress(_Halt):  # a fault at the start: reported, the state kept
-            if abs(slip_velocity) <= _GROUND_TOL:
+            if both:
+                self._mu_feet[1] = self.friction.mu_at(swing.position[0])
+                self._domain = Domain.DOUBLE
+                self._modes = (
+                    self._domain_of(stance.velocity[0]),
+                    self._domain_of(swing.velocity[0]),
+                )
+                self._resolve_contacts(stopped=None, always_log=False)
+            elif not sliding:
                 self._resolve_at_rest(Domain.STICK, smooth_edge=False)
             else:
-                sliding = Domain.slip(int(np.sign(slip_velocity)))
-                self._enter(sliding, Domain.STICK, log_edge=False)
-        return self._take_pending()
+                sliding_domain = Domain.slip(int(np.sign(stance.velocity[0])))
+                self._enter(sliding_domain, Domain.STICK, log_edge=False)
+        return self._log_book.take_pending()
 
     def reset_at_touchdown(
         self, q: np.ndarray, qd_minus: np.ndarray, stance_leg: str, *, time: float = 0.0
@@ -308,25 +393,26 @@ class HybridSimulator:
                 f"{swing.position[1]:.3e} m, vertical velocity {swing.velocity[1]:.3e} m/s"
             )
         self._domain = Domain.STICK
+        self._mu = self.friction.mu_at(self.foot_position(stance_leg)[0])
         with contextlib.suppress(_Halt):
-            self._impact(self.swing_leg)
-        return self._take_pending()
+            self._touchdown(self.swing_leg)
+        return self._log_book.take_pending()
 
     def _begin(self, q: np.ndarray, qd: np.ndarray, stance_leg: str, time: float) -> None:
         self._x = np.concatenate([q, qd, np.zeros(len(ACCOUNTS))])
         self._time = float(time)
         self._h = self.max_substep  # a run must not depend on the step size of the last one
         self._held = np.zeros(self._m)
-        self._boundary = _FAR
-        self._mu = self.friction.default_mu
+        self._boundaries[:] = _FAR
+        self._mu_feet[:] = self.friction.default_mu
         self._stance = stance_leg
         self._domain = Domain.STICK
+        self._modes = (Domain.STICK, Domain.FLIGHT)
         self._impact_loss = 0.0
-        self._events = []
-        self._pending = []
-        self._recent_event_times.clear()
+        self._log_book.clear()
         self._fault = None
-        self._samples = []
+        self._recorder.clear()
+        self._separating = None
         self._is_reset = True
         self._record_sample()
 
@@ -356,7 +442,7 @@ class HybridSimulator:
             self._time = end_time  # absorb round-off of the substep sums
         delta = self._x[2 * self._n :] - start_accounts
         return AdvanceResult(
-            events=self._take_pending(),
+            events=self._log_book.take_pending(),
             duration=self._time - start_time,
             impact_loss=self._impact_loss - start_loss,
             fault=self._fault,
@@ -375,7 +461,7 @@ class HybridSimulator:
         n_sub = self.substeps_per_call
         while True:
             h = min(self._h, self.max_substep, (end_time - self._time) / n_sub)
-            self._load_inputs(integrate.inputs, self._x, h)
+            self._load_inputs(integrate, self._x, h)
             integrate.evaluate()
             states, guards, errors = integrate.outputs
             crossed = guards <= 0
@@ -389,6 +475,8 @@ class HybridSimulator:
                 hits = _NO_HITS
             checked = n_sub if hits.size == 0 else int(hits[0]) + 1
             lifting = functions.entry_strict | (self._guards > 0) | (guards[:, 0] > 0)
+            if self._separating is not None:  # a foot known to rise, below round-off so far
+                lifting[self._separating] = True
             if not lifting.all() and (hits.size == 0 or hits[0] > 0):
                 # A foot that entered at ground level (just lifted off) is back at or below it
                 # after one step: it returns within that step. Shorten the step until the foot
@@ -396,14 +484,9 @@ class HybridSimulator:
                 if h > self.min_substep:
                     self._h = max(self.min_substep, 0.2 * h)
                     continue
-                guard = functions.guard_names[int(np.flatnonzero(~lifting)[0])]
-                if guard == "touchdown":  # the old stance foot does not leave the ground
-                    self._set_fault(
-                        "double_support",
-                        f"the {self.swing_leg} foot, just off the ground, is back on it within"
-                        f" {h:.1e} s",
-                    )
-                self._handle(guard)  # a foot in flight that never rises: it lands at once
+                # A foot that cannot be seen above the ground is on it: a grazing contact (or, if
+                # it moves down, a landing), decided like any touchdown.
+                self._handle(functions.guard_names[int(np.flatnonzero(~lifting)[0])])
                 return
             worst = float(errors[0, :checked].max())
             # The compiled error norm (an fmax) skips a NaN; a NaN state stays NaN once it appears.
@@ -426,14 +509,16 @@ class HybridSimulator:
         growth = 5.0 if worst == 0 else min(5.0, 0.9 * worst ** (-0.2))
         limited_by_end = h < self._h  # a short remainder, not the error, set this step
         self._h = min(self.max_substep, max(self._h, h * growth) if limited_by_end else h * growth)
+        if self._separating is not None and guards[self._separating, checked - 1] > 0:
+            self._separating = None  # the rising foot is seen above the ground
         if hits.size == 0:
-            self._record_samples(h, states)
+            self._recorder.steps(self._time, h, states, self._stance, self._domain)
             self._x = states[:, -1].copy()
             self._time += n_sub * h
             self._guards = guards[:, -1].copy()
             return
         k = int(hits[0])
-        self._record_samples(h, states[:, :k])
+        self._recorder.steps(self._time, h, states[:, :k], self._stance, self._domain)
         start = self._x if k == 0 else states[:, k - 1].copy()
         self._x = start.copy()
         self._time += k * h
@@ -446,8 +531,8 @@ class HybridSimulator:
     ) -> None:
         """Find the earliest guard zero in (0, h] and take that event."""
         step = functions.step
-        self._load_inputs(step.inputs, start, 0.0)
-        step_length = step.inputs[6]
+        self._load_inputs(step, start, 0.0)
+        step_length = step.arg.h
 
         def guard_after(length: float, index: int) -> float:
             step_length[0] = length
@@ -467,6 +552,17 @@ class HybridSimulator:
                     guard_after, 0.0, h, args=(index,), xtol=1e-15, rtol=4 * np.finfo(float).eps
                 )
         index = min(roots, key=lambda i: (roots[i], i))
+        if roots[index] == 0.0 and self._time == self._last_handled_time:
+            self._stalled += 1
+            if self._stalled > _MAX_STALLS:
+                self._set_fault(
+                    "stalled",
+                    f"the {functions.guard_names[index]!r} guard keeps firing at t = "
+                    f"{self._time:.9f} s without a transition that clears it",
+                )
+        else:
+            self._stalled = 0
+        self._last_handled_time = self._time
         step_length[0] = roots[index]
         step.evaluate()
         self._x = step.outputs[0].copy()
@@ -477,7 +573,24 @@ class HybridSimulator:
 
     def _handle(self, guard: str) -> None:
         domain = self._domain
-        if guard in ("slip_backward", "slip_forward"):
+        if domain is Domain.DOUBLE:
+            if guard == "painleve":
+                self._set_fault("painleve", "det A of the two-contact slip problem reached zero")
+            name, _, foot = guard.rpartition("_")
+            index = 0 if foot == "stance" else 1
+            if name == "patch":
+                self._cross_patch_double(index)
+            forced = {
+                "liftoff": Domain.FLIGHT,
+                "slip_backward": Domain.SLIP_BACKWARD,
+                "slip_forward": Domain.SLIP_FORWARD,
+            }
+            self._resolve_contacts(
+                stopped=index if name == "stop" else None,
+                always_log=False,
+                forced={index: forced[name]} if name in forced else None,
+            )
+        elif guard in ("slip_backward", "slip_forward"):
             # Continuity: at the cone boundary the slip solution equals the stick solution.
             self._enter(Domain.slip(-1 if guard == "slip_backward" else 1), domain)
         elif guard == "stop":
@@ -487,9 +600,9 @@ class HybridSimulator:
         elif guard == "painleve":
             self._set_fault("painleve", "J_z D^-1 Jt^T reached zero during slip")
         elif guard == "touchdown":
-            self._impact(self.swing_leg)
+            self._touchdown(self.swing_leg)
         elif guard == "stance_touchdown":
-            self._impact(self._stance)
+            self._touchdown(self._stance)
         elif guard == "patch":
             self._cross_patch()
         else:  # pragma: no cover - the guard tables and this method are kept together
@@ -511,13 +624,12 @@ class HybridSimulator:
             if not np.all(np.isfinite(observation.qdd)) or painleve <= 0:
                 mu = self._mu
                 self._domain, self._mu, self._boundary = previous  # the entry did not happen
-                if not self._non_finite(observation):
-                    self._set_fault(
-                        "painleve",
-                        f"entering slip (sigma = {domain.slip_direction:+d}) with "
-                        f"J_z D^-1 Jt^T = {painleve:.3e} <= 0 at mu = {mu}",
-                    )
-                return
+                self._check_finite(observation)
+                self._set_fault(
+                    "painleve",
+                    f"entering slip (sigma = {domain.slip_direction:+d}) with "
+                    f"J_z D^-1 Jt^T = {painleve:.3e} <= 0 at mu = {mu}",
+                )
             if observation.contact_force[1] <= 0:  # with J_z D^-1 Jt^T > 0: the foot lifts
                 # from the slip it was already in (a start, a slipping impact), or from stick
                 origin = domain if not log_edge or before is domain else before
@@ -526,67 +638,132 @@ class HybridSimulator:
                 self._liftoff(origin)
                 return
         if log_edge and before is not domain:
-            self._log(state_before, before, edge_name(before, domain, impact=False))
+            self._log(state_before, edge_name(before, domain, impact=False))
         self._refresh_guards()
 
     def _resolve_at_rest(self, before: Domain, *, smooth_edge: bool) -> None:
         """The stance foot is at rest on the ground: stick, slide the way it must, or lift off.
 
         Decides ``s->0`` against ``s->s`` (slip reversal) when a slip velocity reaches zero, and
-        checks a start or a post-impact state. Sticking is taken whenever its forces lie inside the
-        cone; otherwise exactly one of slip forward, slip backward and lift-off must be
-        consistent (positive Painleve quantity and normal force with the foot accelerating in
-        its slip direction; or, for lift-off, the free foot accelerating upward), else the
-        contact problem is inconsistent or indeterminate: a Painleve fault.
+        checks a start or a post-impact state, through :func:`.decisions.choose_contact_modes`
+        (which also sees the other foot if it rests on the ground: then double support may follow).
+        """
+        self._domain = Domain.STICK if before is Domain.FLIGHT else before  # the foot is down
+        self._resolve_contacts(
+            stopped=0, always_log=smooth_edge, origin=before if smooth_edge else Domain.STICK
+        )
+
+    def _resolve_contacts(
+        self,
+        *,
+        stopped: int | None,
+        always_log: bool,
+        origin: Domain | None = None,
+        forced: dict[int, Domain] | None = None,
+    ) -> None:
+        """Decide every foot's mode at the current state and carry the decision out.
+
+        ``stopped`` is the foot (0 stance, 1 other) whose slip velocity has just reached zero
+        (its tangential velocity is removed first). A foot takes part if it is on the ground: the
+        stance foot outside flight, the other foot in double support or when it rests at ground
+        level. The edge is logged when the modes change, or always with ``always_log`` (``s->0``
+        and ``s->s`` keep their names even where the vertex labels agree).
         """
         state_before = self._snapshot()
-        self._project_foot_to_rest()
-        self._mu = self.friction.mu_at(self._foot_x())
-        stick = self._observe(Domain.STICK, self._held)
-        if self._non_finite(stick):
-            return
-        force_x, force_z = stick.contact_force
-        origin = before if smooth_edge else Domain.STICK
-        if force_z > 0 and abs(force_x) < self._mu * force_z:
-            self._domain = Domain.STICK
-            if smooth_edge:
-                self._log(state_before, before, edge_name(before, Domain.STICK, impact=False))
-            self._refresh_guards()
-            return
-        consistent = []
-        for sigma in (1, -1):
-            slip = self._observe(Domain.slip(sigma), self._held)
-            painleve, normal = slip.guards[PAINLEVE_GUARD], slip.contact_force[1]
-            if painleve > 0 and normal > 0 and sigma * slip.foot_acceleration[0] > 0:
-                consistent.append(Domain.slip(sigma))
-        if self._observe(Domain.FLIGHT, self._held).foot_acceleration[1] > 0:
-            consistent.append(Domain.FLIGHT)
-        if len(consistent) != 1:
-            self._domain = before
-            names = ", ".join(domain.value for domain in consistent) or "none"
-            self._set_fault(
-                "painleve",
-                f"the stick forces lie outside the cone (lambda = ({force_x:.4g}, {force_z:.4g})"
-                f" N, "
-                f"mu = {self._mu}) and not exactly one other contact mode is consistent ({names})",
+        if origin is not None:
+            state_before = _Snapshot(**{**state_before.__dict__, "domain": origin})
+            if origin is not Domain.DOUBLE:
+                state_before = _Snapshot(
+                    **{**state_before.__dict__, "modes": (origin, Domain.FLIGHT)}
+                )
+        legs = (self._stance, self.swing_leg)
+        terms = self.biped.evaluate(self.q, self.qd)
+        feet = [terms.feet[leg] for leg in legs]
+        on_ground = (
+            self._domain is not Domain.FLIGHT,
+            self._domain is Domain.DOUBLE
+            or (
+                self._domain is not Domain.FLIGHT
+                and abs(feet[1].position[1]) <= _GROUND_TOL
+                and abs(feet[1].velocity[1]) <= _GROUND_TOL
+            ),
+        )
+        self._project_to_contacts(terms, on_ground, stopped)
+        feet = [self.biped.evaluate(self.q, self.qd).feet[leg] for leg in legs]
+        velocity = tuple(float(foot.velocity[0]) for foot in feet)
+        mu = tuple(float(self.friction.mu_at(foot.position[0])) for foot in feet)
+        self._mu_feet[:] = mu
+        self._check_finite(
+            self._observe(Domain.STICK if on_ground[0] else Domain.FLIGHT, self._held)
+        )
+        decision = choose_contact_modes(
+            self._solve_contacts,
+            on_ground,
+            velocity,  # type: ignore[arg-type]
+            mu,  # type: ignore[arg-type]
+            forced,
+        )
+        if isinstance(decision, Verdict):
+            self._set_fault(decision.reason, decision.detail)
+        self._carry_out(decision, state_before, always_log=always_log)
+
+    def _carry_out(self, modes: FootModes, state_before: _Snapshot, *, always_log: bool) -> None:
+        """Enter the decided modes (relabelling if only the other foot stays on the ground)."""
+        stance_mode, other_mode = modes
+        if stance_mode is Domain.FLIGHT and other_mode is not Domain.FLIGHT:
+            self._stance = self.swing_leg  # the foot left on the ground is the stance foot
+            self._mu_feet[:] = self._mu_feet[::-1].copy()
+            modes = (other_mode, Domain.FLIGHT)
+            stance_mode, other_mode = modes
+        if modes == _AIRBORNE:
+            if not self.simulate_flight:
+                self._set_fault("liftoff", "the stance foot's normal force reached zero")
+            domain = Domain.FLIGHT
+        elif other_mode is Domain.FLIGHT:
+            domain = stance_mode
+        else:
+            domain = Domain.DOUBLE
+        self._domain = domain
+        self._modes = modes if domain is Domain.DOUBLE else (stance_mode, Domain.FLIGHT)
+        for foot, mode in enumerate(self.foot_modes):
+            self._boundaries[foot] = _FAR
+            if mode.kind == "slip":
+                x = float(self.foot_position((self._stance, self.swing_leg)[foot])[0])
+                boundary = self.friction.next_boundary(x, mode.slip_direction)
+                self._boundaries[foot] = float(np.clip(boundary, -_FAR, _FAR))
+        before = (state_before.domain, state_before.modes)
+        if (
+            always_log
+            or before != (domain, self.foot_modes)
+            or state_before.stance_leg != self._stance
+        ):
+            edge = edge_name(
+                state_before.domain,
+                domain,
+                impact=False,
+                modes_before=state_before.modes,
+                modes_after=self.foot_modes,
             )
-            return
-        if consistent[0] is Domain.FLIGHT:
-            self._domain = origin
-            self._liftoff(origin)
-            return
-        self._domain = consistent[0]
-        self._set_boundary_ahead(self._foot_x())
-        self._log(state_before, origin, edge_name(origin, self._domain, impact=False))
+            self._log(state_before, edge)
         self._refresh_guards()
+
+    def _solve_contacts(self, modes: FootModes) -> ContactOutcome:
+        """The contact problem in ``modes`` (stance foot first) at the current state, all under
+        the current labelling of the legs (the torques the controller applies now)."""
+        observation = self._observe(Domain.DOUBLE, self._held, modes=modes)
+        return ContactOutcome(
+            modes,
+            observation.contact_forces,
+            observation.feet_acceleration,
+            observation.guards[DOUBLE_PAINLEVE_GUARD],
+        )
 
     def _liftoff(self, before: Domain) -> None:
         state_before = self._snapshot()
         if not self.simulate_flight:
             self._set_fault("liftoff", "the stance foot's normal force reached zero")
-            return
         self._domain = Domain.FLIGHT
-        self._log(state_before, before, edge_name(before, Domain.FLIGHT, impact=False))
+        self._log(state_before, edge_name(before, Domain.FLIGHT, impact=False))
         self._refresh_guards()
 
     def _cross_patch(self) -> None:
@@ -595,7 +772,7 @@ class HybridSimulator:
         crossed = self._boundary
         self._mu = self.friction.mu_beyond(crossed, sigma)
         self._set_boundary_ahead(crossed)
-        self._log(state_before, self._domain, "patch")
+        self._log(state_before, "patch")
         observation = self._observe(self._domain, self._held)
         if observation.guards[PAINLEVE_GUARD] <= 0:
             self._set_fault("painleve", f"J_z D^-1 Jt^T <= 0 on ground with mu = {self._mu}")
@@ -604,67 +781,118 @@ class HybridSimulator:
         else:
             self._refresh_guards()
 
-    def _impact(self, landing_leg: str) -> None:
-        """Touchdown of ``landing_leg``: sticking or slipping impact, then relabelling."""
+    def _cross_patch_double(self, foot: int) -> None:
+        """A slipping foot in double support reaches ground of another friction."""
         state_before = self._snapshot()
-        before = self._domain
-        q, qd = self.q, self.qd
-        terms = self.biped.evaluate(q, qd)
+        crossed = float(self._boundaries[foot])
+        sigma = self._modes[foot].slip_direction
+        self._mu_feet[foot] = self.friction.mu_beyond(crossed, sigma)
+        self._boundaries[foot] = float(
+            np.clip(self.friction.next_boundary(crossed, sigma), -_FAR, _FAR)
+        )
+        self._log(state_before, "patch")
+
+    def _touchdown(self, landing_leg: str) -> None:
+        """``landing_leg`` reaches the ground: an impact if it moves down, else a grazing contact.
+
+        An impact is decided by :func:`.decisions.choose_impact` (the other foot separates or
+        stays on the ground, sticking or sliding); the legs are then relabelled so that the
+        landing foot is the stance foot. A grazing foot (normal velocity zero or up) gets no
+        impulse: if it rests at ground level, the contact problem decides whether it bears load.
+        """
+        terms = self.biped.evaluate(self.q, self.qd)
         landing = terms.feet[landing_leg]
-        mu = self.friction.mu_at(landing.position[0])
-        mass, jacobian = ca.DM(terms.mass_matrix), ca.DM(landing.jacobian)
-        stick = sticking_impact(mass, jacobian, ca.DM(qd))
-        impulse_x, impulse_z = np.asarray(stick.impulse).ravel()
-        if not (np.isfinite(impulse_x) and np.isfinite(impulse_z)):
-            self._set_fault("non_finite", f"the impact of the {landing_leg} foot is not finite")
+        if not is_grazing(float(landing.velocity[1])):
+            self._impact(landing_leg, terms)
             return
-        # Sticking impact when its impulse lies in the closed cone (the paper's S[e^I_0->0]);
-        # a resting foot sticks only strictly inside it (on the boundary it starts to slide).
-        if impulse_z >= 0 and abs(impulse_x) <= mu * impulse_z:
-            outcome, after = stick, Domain.STICK
-        else:
-            candidates = []
-            for sigma in (1, -1):
-                slip = slipping_impact(mass, jacobian, ca.DM(qd), mu, sigma)
-                slip_velocity = float(landing.jacobian[0] @ np.asarray(slip.qd_plus).ravel())
-                normal = float(slip.impulse[1])
-                if float(slip.painleve) > 0 and normal >= 0 and sigma * slip_velocity > 0:
-                    candidates.append((sigma, slip))
-            if len(candidates) != 1:
-                self._set_fault(
-                    "painleve",
-                    f"impact of the {landing_leg} foot: the sticking impulse ({impulse_x:.4g}, "
-                    f"{impulse_z:.4g}) N s leaves the cone (mu = {mu}) and "
-                    f"{'no' if not candidates else 'more than one'} slipping impact is consistent",
-                )
-                return
-            sigma, outcome = candidates[0]
-            after = Domain.slip(sigma)
-        qd_plus = np.asarray(outcome.qd_plus).ravel()
-        trailing_leg = next(leg for leg in self.biped.leg_names if leg != landing_leg)
-        trailing = self.biped.evaluate(q, qd_plus).feet[trailing_leg]
-        if trailing.position[1] <= _GROUND_TOL and trailing.velocity[1] <= 0:
-            self._set_fault(
-                "double_support",
-                f"after the {landing_leg} foot's impact the {trailing_leg} foot moves at "
-                f"{trailing.velocity[1]:.4g} m/s vertically and does not leave the ground",
-            )
-            return
-        self._x[self._n : 2 * self._n] = qd_plus
-        kinetic_before = state_before[3]
-        self._impact_loss += kinetic_before - self.energy()[0]
+        foot = 0 if landing_leg == self._stance else 1
+        rising = landing.velocity[1] > _GROUND_TOL or (
+            self._observe(self._domain, self._held).feet_acceleration[foot, 1] > 0
+        )
+        if rising:  # it leaves again at once: no contact, no event
+            self._refresh_guards()
+            guard = "touchdown" if foot == 1 else "stance_touchdown"
+            self._separating = self._domain_functions().guard_names.index(guard)
+        elif self._domain is Domain.FLIGHT:  # resting on the ground and pressing: single support
+            self._stance = landing_leg
+            self._domain = Domain.STICK
+            self._mu = self.friction.mu_at(landing.position[0])
+            self._resolve_at_rest(Domain.FLIGHT, smooth_edge=True)
+        else:  # resting on the ground beside the stance foot: the contact problem decides
+            self._resolve_contacts(stopped=None, always_log=False)
+
+    def _impact(self, landing_leg: str, terms) -> None:
+        state_before = self._snapshot()
+        before, modes_before = self._domain, self.foot_modes
+        other_leg = next(leg for leg in self.biped.leg_names if leg != landing_leg)
+        landing, other = terms.feet[landing_leg], terms.feet[other_leg]
+        mu_landing = self.friction.mu_at(landing.position[0])
+        mu_other = self.friction.mu_at(other.position[0])
+        qd = self.qd
+        outcome = choose_impact(
+            terms.mass_matrix,
+            (landing.jacobian, other.jacobian),
+            qd,
+            (mu_landing, mu_other),
+            # in flight, the other foot may reach the ground at the same instant
+            other_on_ground=before is not Domain.FLIGHT or abs(other.position[1]) <= _GROUND_TOL,
+        )
+        if isinstance(outcome, Verdict):
+            if not np.all(np.isfinite(qd)):
+                self._set_fault("non_finite", f"the impact of the {landing_leg} foot is not finite")
+            self._set_fault(outcome.reason, f"impact of the {landing_leg} foot: {outcome.detail}")
+        self._x[self._n : 2 * self._n] = outcome.qd_plus
         self._stance = landing_leg
-        self._domain = after
-        self._mu = mu
-        impulse_x, impulse_z = (float(v) for v in np.asarray(outcome.impulse).ravel())
-        impulse = (impulse_x, impulse_z)
-        self._log(state_before, before, edge_name(before, after, impact=True), impulse=impulse)
-        if after is Domain.STICK:
-            self._resolve_at_rest(Domain.STICK, smooth_edge=False)
-        else:
-            self._enter(after, after)
+        self._mu_feet[:] = (mu_landing, mu_other)
+        landing_mode, other_mode = outcome.modes
+        rebound = float(other.jacobian[1] @ outcome.qd_plus)
+        if (
+            other_mode is Domain.FLIGHT
+            and before is not Domain.FLIGHT
+            and rebound < self.rebound_speed
+        ):
+            # The other foot would leave so slowly that it lands again at once, and again: the
+            # chattering sequence converges to double support, which is taken at once.
+            self._project_to_contacts(self.biped.evaluate(self.q, self.qd), (True, True), None)
+            other_velocity = float(self.biped.evaluate(self.q, self.qd).feet[other_leg].velocity[0])
+            other_mode = self._domain_of(other_velocity)
+            outcome = ImpactOutcome((landing_mode, other_mode), outcome.impulses, self.qd)
+        self._impact_loss += state_before.kinetic_energy - self.energy()[0]
+        if other_mode is Domain.FLIGHT:
+            self._domain = landing_mode
+            impulse = (float(outcome.impulses[0, 0]), float(outcome.impulses[0, 1]))
+            self._log(
+                state_before,
+                edge_name(before, landing_mode, impact=True, modes_before=modes_before),
+                impulse=impulse,
+            )
+            if landing_mode is Domain.STICK:
+                self._resolve_at_rest(Domain.STICK, smooth_edge=False)
+            else:
+                self._enter(landing_mode, landing_mode)
+            return
+        self._domain, self._modes = Domain.DOUBLE, outcome.modes
+        impulse = (float(outcome.impulses[0, 0]), float(outcome.impulses[0, 1]))
+        self._log(
+            state_before,
+            edge_name(
+                before,
+                Domain.DOUBLE,
+                impact=True,
+                modes_before=modes_before,
+                modes_after=outcome.modes,
+            ),
+            impulse=impulse,
+        )
+        self._resolve_contacts(stopped=None, always_log=False)
 
     # ----------------------------------------------------------------- helpers
+
+    @staticmethod
+    def _domain_of(tangential_velocity: float) -> Domain:
+        if abs(tangential_velocity) <= _GROUND_TOL:
+            return Domain.STICK
+        return Domain.slip(int(np.sign(tangential_velocity)))
 
     def _domain_functions(self, domain: Domain | None = None) -> DomainFunctions:
         domain = self._domain if domain is None else domain
@@ -672,22 +900,38 @@ class HybridSimulator:
 
     def _load_inputs(
         self,
-        inputs: list[np.ndarray],
+        function,
         state: np.ndarray,
         h: float,
         domain: Domain | None = None,
         held: np.ndarray | None = None,
+        modes: FootModes | None = None,
+        mu: float | None = None,
     ) -> None:
+        """Fill a compiled function's inputs, by name, for ``domain`` (default: the current one)."""
         domain = self._domain if domain is None else domain
-        inputs[0][:] = state
-        inputs[1][:] = self._held if held is None else held
-        inputs[2][0] = self._mu
-        inputs[3][0] = domain.slip_direction
-        inputs[4][:] = self._parameters
-        inputs[5][0] = self._boundary if domain is self._domain else domain.slip_direction * _FAR
-        if len(inputs) > 6:
-            inputs[6][0] = h
-            inputs[7][0] = self.tolerance
+        arg = function.arg
+        arg.x[:] = state
+        arg.v[:] = self._held if held is None else held
+        arg.p[:] = self._parameters
+        if domain is Domain.DOUBLE:
+            modes = self._modes if modes is None else modes
+            arg.mu[:] = self._mu_feet
+            arg.contact[:] = [mode is not Domain.FLIGHT for mode in modes]
+            arg.stick[:] = [mode is Domain.STICK for mode in modes]
+            arg.sigma[:] = [mode.slip_direction for mode in modes]
+            current = modes == self._modes and self._domain is Domain.DOUBLE
+            arg.x_b[:] = self._boundaries if current else [m.slip_direction * _FAR for m in modes]
+        else:
+            arg.mu[0] = self._mu if mu is None else mu
+            arg.sigma[0] = domain.slip_direction
+            arg.x_b[0] = self._boundary if domain is self._domain else domain.slip_direction * _FAR
+        if h:
+            arg.h[0] = h
+            arg.tol[0] = self.tolerance
+        elif hasattr(arg, "h"):
+            arg.h[0] = 0.0
+            arg.tol[0] = self.tolerance
 
     def _set_boundary_ahead(self, beyond: float) -> None:
         """The next friction-patch boundary strictly past ``beyond`` in the slip direction."""
@@ -698,84 +942,112 @@ class HybridSimulator:
     def _foot_x(self) -> float:
         return float(self.foot_position(self._stance)[0])
 
-    def _observe(self, domain: Domain, held: np.ndarray) -> Observation:
-        observe = self._functions[(self._stance, domain.kind)].observe
-        self._load_inputs(observe.inputs, self._x, 0.0, domain, held)
+    def _observe(
+        self,
+        domain: Domain,
+        held: np.ndarray,
+        *,
+        modes: FootModes | None = None,
+        stance: str | None = None,
+        mu: float | None = None,
+    ) -> Observation:
+        observe = self._functions[(self._stance if stance is None else stance, domain.kind)].observe
+        self._load_inputs(observe, self._x, 0.0, domain, held, modes=modes, mu=mu)
         observe.evaluate()
-        return Observation(*(array.copy() for array in observe.outputs))
+        res = observe.res
+        return Observation(
+            torque=res.torque.copy(),
+            reference_torque=res.reference_torque.copy(),
+            contact_forces=res.contact_forces.reshape(2, 2).copy(),
+            guards=res.guards.copy(),
+            qdd=res.qdd.copy(),
+            feet_acceleration=res.feet_acceleration.reshape(2, 2).copy(),
+        )
 
-    def _non_finite(self, observation: Observation) -> bool:
-        """True, with a fault set, if torques, forces or accelerations are NaN or infinite."""
-        values = (observation.torque, observation.contact_force, observation.qdd)
-        if all(np.all(np.isfinite(v)) for v in values):
-            return False
-        self._set_fault("non_finite", f"non-finite torque or acceleration: {observation}")
-        return True
+    def _check_finite(self, observation: Observation) -> None:
+        """A fault if torques, forces or accelerations are NaN or infinite."""
+        values = (observation.torque, observation.contact_forces, observation.qdd)
+        if not all(np.all(np.isfinite(v)) for v in values):
+            self._set_fault("non_finite", f"non-finite torque or acceleration: {observation}")
 
     def _refresh_guards(self) -> None:
         self._guards = self._observe(self._domain, self._held).guards
 
-    def _project_foot_to_rest(self) -> None:
-        """Remove the stance foot's residual velocity (~1e-13 m/s after an event) exactly."""
-        q, qd = self.q, self.qd
-        terms = self.biped.evaluate(q, qd)
-        jacobian = terms.feet[self._stance].jacobian
-        impact = sticking_impact(ca.DM(terms.mass_matrix), ca.DM(jacobian), ca.DM(qd))
-        self._x[self._n : 2 * self._n] = np.asarray(impact.qd_plus).ravel()
+    def _project_to_contacts(
+        self, terms, on_ground: tuple[bool, bool], stopped: int | None
+    ) -> None:
+        """Remove the grounded feet's residual velocities (~1e-13 m/s after an event) exactly:
+        normal velocity of every grounded foot, tangential of a foot at rest (or just stopped)."""
+        rows = []
+        for foot, (leg, grounded) in enumerate(
+            zip((self._stance, self.swing_leg), on_ground, strict=True)
+        ):
+            if not grounded:
+                continue
+            jac_x, jac_z = terms.feet[leg].jacobian
+            rows.append(jac_z)
+            if foot == stopped or abs(terms.feet[leg].velocity[0]) <= _GROUND_TOL:
+                rows.append(jac_x)
+        if not rows:
+            return
+        matrix = np.array(rows)
+        _, qd_plus, _ = contact_impulse(terms.mass_matrix, matrix, matrix.T, terms_qd := self.qd)
+        if np.all(np.isfinite(qd_plus)):
+            self._x[self._n : 2 * self._n] = qd_plus
+        else:  # pragma: no cover - rows of two point feet are independent
+            self._x[self._n : 2 * self._n] = terms_qd
 
-    def _snapshot(self) -> tuple[float, np.ndarray, np.ndarray, float, str]:
-        return (self._time, self.q, self.qd, self.energy()[0], self._stance)
+    def _snapshot(self) -> _Snapshot:
+        return _Snapshot(
+            self._time,
+            self.q,
+            self.qd,
+            self.energy()[0],
+            self._stance,
+            self._domain,
+            self.foot_modes,
+        )
 
     def _log(
         self,
-        before: tuple[float, np.ndarray, np.ndarray, float, str],
-        domain_before: Domain,
+        before: _Snapshot,
         edge: str | None,
         impulse: tuple[float, float] | None = None,
     ) -> None:
         if edge is None:
             return
-        time, q_before, qd_before, kinetic_before, stance_before = before
         event = Event(
-            time=time,
+            time=before.time,
             edge=edge,
-            domain_before=domain_before,
+            domain_before=before.domain,
             domain_after=self._domain,
-            stance_before=stance_before,
+            stance_before=before.stance_leg,
             stance_after=self._stance,
-            q_before=q_before,
-            qd_before=qd_before,
+            q_before=before.q,
+            qd_before=before.qd,
             q_after=self.q,
             qd_after=self.qd,
-            kinetic_energy_before=kinetic_before,
+            kinetic_energy_before=before.kinetic_energy,
             kinetic_energy_after=self.energy()[0],
             mu=self._mu,
             impulse=impulse,
             totals=self.totals,
+            modes_before=before.modes,
+            modes_after=self.foot_modes,
         )
-        self._events.append(event)
-        self._pending.append(event)
-        self._recent_event_times.append(time)
-        while self._recent_event_times and self._recent_event_times[0] < time - self.zeno_window:
-            self._recent_event_times.popleft()
-        if len(self._recent_event_times) > self.zeno_max_events:
-            self._set_fault(
-                "zeno",
-                f"{len(self._recent_event_times)} events within {self.zeno_window} s",
-            )
+        self._separating = None  # guards are re-read after every event
+        zeno = self._log_book.append(event)
+        if zeno is not None:
+            self._set_fault("zeno", zeno)
 
-    def _set_fault(self, reason: str, detail: str) -> None:
+    def _set_fault(self, reason: str, detail: str) -> NoReturn:
         """End the simulation, logged as the event ``fault:<reason>``; stops the transition in
         progress (no later step of it may change the state or log more events)."""
         if self._fault is None:
             state = self._snapshot()
             self._fault = Fault(reason=reason, time=self._time, detail=detail)
-            self._log(state, self._domain, f"fault:{reason}")
+            self._log(state, f"fault:{reason}")
         raise _Halt
-
-    def _take_pending(self) -> list[Event]:
-        pending, self._pending = self._pending, []
-        return pending
 
     def _check_held(self, held_input: np.ndarray | None) -> np.ndarray:
         if held_input is None:
@@ -797,38 +1069,17 @@ class HybridSimulator:
         return q.copy(), qd.copy()
 
     def _check_swing_clear(self, height: float, vertical_velocity: float) -> None:
-        if height < -_GROUND_TOL or (abs(height) <= _GROUND_TOL and vertical_velocity <= 0):
+        if height < -_GROUND_TOL or (abs(height) <= _GROUND_TOL and vertical_velocity < 0):
             raise ValueError(
-                f"the swing foot must be above the ground or leaving it: height {height:.3e} m, "
-                f"vertical velocity {vertical_velocity:.3e} m/s (double support is not a start)"
+                f"the swing foot must be above the ground, resting on it or leaving it: height "
+                f"{height:.3e} m, vertical velocity {vertical_velocity:.3e} m/s"
             )
 
     # ----------------------------------------------------------------- recording
 
     def trajectory(self) -> Trajectory:
         """Every recorded substep since reset (needs ``record=True``), events included."""
-        if not self.record:
-            raise RuntimeError("construct the simulator with record=True to keep a trajectory")
-        times = np.concatenate([t for t, _, _, _ in self._samples])
-        states = np.concatenate([x for _, x, _, _ in self._samples], axis=1)
-        stance = [leg for t, _, leg, _ in self._samples for _ in t]
-        domains = [domain for t, _, _, domain in self._samples for _ in t]
-        return Trajectory(
-            time=times,
-            q=states[: self._n].T.copy(),
-            qd=states[self._n : 2 * self._n].T.copy(),
-            stance_leg=stance,
-            domain=domains,
-        )
+        return self._recorder.trajectory()
 
     def _record_sample(self) -> None:
-        if self.record:
-            self._samples.append(
-                (np.array([self._time]), self._x[:, None].copy(), self._stance, self._domain)
-            )
-
-    def _record_samples(self, h: float, states: np.ndarray) -> None:
-        """Keep the substeps of one call (before the time is advanced past them)."""
-        if self.record and states.shape[1]:
-            times = self._time + h * np.arange(1, states.shape[1] + 1)
-            self._samples.append((times, states.copy(), self._stance, self._domain))
+        self._recorder.sample(self._time, self._x, self._stance, self._domain)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 
 import casadi as ca
 import numpy as np
@@ -162,15 +163,17 @@ def test_flight_after_liftoff_and_touchdown_from_flight():
     assert grounded.fault is not None and grounded.fault.reason == "liftoff"
 
 
-def test_double_support_ends_the_simulation(rod):
-    """A rod falling flat lands on its second end while the first is still on the ground."""
+def test_a_rod_landing_flat_is_named_as_redundant_contact(rod):
+    """A rod falling flat lands on its second end while the first is still on the ground: two
+    point contacts on a three-dof body are dependent constraints, a fault of its own name."""
     sim = HybridSimulator(rod, friction=0.5)
     q, qd = _rod_state(rod, 0.9, spin=-2.0)
     sim.reset(q, qd, "tip")
     run(sim, 1.0)
-    assert sim.fault is not None and sim.fault.reason == "double_support"
+    assert sim.fault is not None and sim.fault.reason == "contact_redundant"
+    assert sim.fault.reason in FAULT_REASONS
     last = sim.events[-1]
-    assert last.edge == "fault:double_support"
+    assert last.edge == "fault:contact_redundant"
     np.testing.assert_array_equal(last.qd_after, last.qd_before)  # the impact is not applied
 
 
@@ -250,7 +253,8 @@ def test_event_log_uses_only_the_graph_edges(amber, make_pd_simulator):
         assert all(a.time <= b.time for a, b in itertools.pairwise(events))
         edges |= {e.edge for e in events}
     allowed = set(PAPER_EDGES) | FLIGHT_EDGES | {"patch"} | {f"fault:{r}" for r in FAULT_REASONS}
-    assert edges <= allowed
+    double_support = re.compile(r"(I:)?([0sf]|d[0s]{2})->([0sf]|d[0s]{2})")
+    assert {edge for edge in edges if not double_support.fullmatch(edge)} <= allowed
     assert len(edges & set(PAPER_EDGES)) >= 4
 
 

@@ -118,8 +118,13 @@ def test_impacts_obey_their_laws_and_never_add_kinetic_energy(amber, make_pd_sim
         sim.reset(q, qd, "left")
         impacts += [e for e in run(sim, 1.5) if e.is_impact]
     kinds = {e.domain_after.kind for e in impacts}
-    assert kinds == {"stick", "slip"}
+    assert {"stick", "slip"} <= kinds <= {"stick", "slip", "double"}
     for event in impacts:
+        if (
+            event.domain_after is Domain.DOUBLE
+        ):  # two-contact impacts: tests/hybrid/test_double_support.py
+            assert event.kinetic_energy_after <= event.kinetic_energy_before + 1e-12
+            continue
         assert event.kinetic_energy_after <= event.kinetic_energy_before + 1e-12
         foot = amber.evaluate(event.q_after, event.qd_after).feet[event.stance_after]
         impulse_x, impulse_z = event.impulse

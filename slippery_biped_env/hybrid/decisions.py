@@ -1,0 +1,294 @@
+"""Contact-mode and impact decisions, as pure functions of numbers (SPEC section 2).
+
+When a guard fires, or a foot reaches the ground, the simulator must decide what each foot does
+next. These functions make that decision and return it, or return a :class:`Verdict` naming the
+fault, without side effects, so each rule is testable on its own and the simulator only carries
+out what was decided.
+
+A foot's *mode* is a :class:`~.domains.Domain`: ``STICK``, ``SLIP_FORWARD``/``SLIP_BACKWARD``, or
+``FLIGHT`` for a foot off the ground. Modes come in pairs, (stance foot, other foot).
+
+Force level (:func:`choose_contact_modes`): every candidate pair of modes is solved for its contact
+forces and foot accelerations (by the caller, with the compiled dynamics) and checked for
+consistency: a sticking foot's force strictly inside its cone, a slipping foot's normal force
+positive and, when it starts from rest, its acceleration along its slip direction, a lifting foot
+accelerating upward, and a positive Painleve quantity. As in single support, the mode in which every
+grounded foot at rest sticks is taken whenever it is consistent; otherwise exactly one candidate
+must be.
+
+Impact level (:func:`choose_impact`): the landing foot's normal velocity goes to zero; the other
+foot, if it is on the ground, either separates (zero impulse, moving up afterwards) or stays
+(normal velocity zero, impulse inside its cone or sliding). Every combination is solved with the
+general impact law :func:`~.contact.contact_impulse`, and exactly one distinct outcome must be
+consistent (the sticking one of the landing foot is preferred, as in the paper's
+``S[e^I_0->0]``). The paper's single-support impacts are the special case where the other foot
+separates.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from slippery_biped_env.hybrid.contact import contact_impulse
+from slippery_biped_env.hybrid.domains import Domain
+
+__all__ = [
+    "GROUND_TOL",
+    "ContactOutcome",
+    "ImpactOutcome",
+    "Verdict",
+    "candidate_modes",
+    "choose_contact_modes",
+    "choose_impact",
+    "is_grazing",
+]
+
+#: m and m/s: a foot this close to the ground, or moving this slowly along a direction, is on it
+#: or at rest along it.
+GROUND_TOL = 1e-9
+
+_SLIPS = (Domain.SLIP_FORWARD, Domain.SLIP_BACKWARD)
+_REDUNDANT = (
+    "the contacts' constraints are dependent (J D^-1 J^T is singular: more constraint rows than "
+    "the body can move, as for a rod lying on both ends)"
+)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A decision that ends the simulation: a fault reason of :data:`.events.FAULT_REASONS`."""
+
+    reason: str
+    detail: str
+
+
+@dataclass(frozen=True)
+class ContactOutcome:
+    """The contact problem solved in one candidate pair of modes, at the current state.
+
+    ``forces`` and ``accelerations`` are (2, 2): per foot (stance first), (lambda_x, lambda_z) in N
+    and the foot's (x, z) acceleration in m/s^2. ``painleve`` is the problem's Painleve quantity
+    (``J_z D^-1 Jt^T`` in single-support slip, ``det A`` in double support, 1 where none applies).
+    """
+
+    modes: tuple[Domain, Domain]
+    forces: np.ndarray
+    accelerations: np.ndarray
+    painleve: float
+
+
+def is_grazing(normal_velocity: float) -> bool:
+    """A foot at ground level moving up, or not at all, is not impacting: no impulse."""
+    return normal_velocity >= -GROUND_TOL
+
+
+def candidate_modes(
+    on_ground: tuple[bool, bool], tangential_velocity: tuple[float, float]
+) -> list[tuple[Domain, Domain]]:
+    """Every pair of modes a pair of feet may take: a grounded foot at rest may stick, slip
+    either way or lift; a sliding one may keep sliding (in its direction) or lift."""
+    per_foot: list[tuple[Domain, ...]] = []
+    for grounded, velocity in zip(on_ground, tangential_velocity, strict=True):
+        if not grounded:
+            per_foot.append((Domain.FLIGHT,))
+        elif abs(velocity) <= GROUND_TOL:
+            per_foot.append((Domain.STICK, *_SLIPS, Domain.FLIGHT))
+        else:
+            per_foot.append((Domain.slip(int(np.sign(velocity))), Domain.FLIGHT))
+    return [(first, second) for first, second in itertools.product(*per_foot)]
+
+
+def _foot_consistent(
+    mode: Domain,
+    grounded: bool,
+    at_rest: bool,
+    mu: float,
+    force: np.ndarray,
+    acceleration: np.ndarray,
+) -> bool:
+    if mode is Domain.FLIGHT:
+        return not grounded or acceleration[1] > 0
+    force_x, force_z = force
+    if mode is Domain.STICK:  # a resting foot sticks only strictly inside the cone
+        return force_z > 0 and abs(force_x) < mu * force_z
+    sigma = mode.slip_direction
+    return force_z > 0 and (not at_rest or sigma * acceleration[0] > 0)
+
+
+def choose_contact_modes(
+    solve: Callable[[tuple[Domain, Domain]], ContactOutcome],
+    on_ground: tuple[bool, bool],
+    tangential_velocity: tuple[float, float],
+    mu: tuple[float, float],
+    forced: dict[int, Domain] | None = None,
+) -> tuple[Domain, Domain] | Verdict:
+    """The unique consistent pair of modes at the current state, or why there is none.
+
+    ``solve(modes)`` returns the contact problem's solution in those modes. ``forced`` fixes the
+    mode of a foot whose guard has just fired (its normal force reached zero: ``FLIGHT``; its
+    force reached the cone: the slip direction), which it takes by continuity: at the guard the
+    old and the new mode give the same motion, so only the other foot is decided. Sticking of every
+    other grounded foot at rest is taken whenever it is consistent (static friction holds);
+    otherwise exactly one candidate must be consistent. A failure is ``painleve`` when a slip
+    problem on the way had a non-positive Painleve quantity, ``contact_redundant`` when only
+    dependent constraints stood in the way, else ``contact_inconsistent`` (no consistent mode) or
+    ``contact_ambiguous`` (several).
+    """
+    at_rest = tuple(abs(v) <= GROUND_TOL for v in tangential_velocity)
+    forced = forced or {}
+    free = [i for i in range(2) if i not in forced and on_ground[i]]
+    consistent, singular, redundant = [], [], False
+    for modes in candidate_modes(on_ground, tangential_velocity):
+        if any(modes[foot] is not mode for foot, mode in forced.items()):
+            continue
+        outcome = solve(modes)
+        if not outcome.painleve > 0:
+            if any(mode in _SLIPS for mode in modes):
+                singular.append(modes)
+            else:
+                redundant = True
+            continue
+        if not (np.all(np.isfinite(outcome.forces)) and np.all(np.isfinite(outcome.accelerations))):
+            continue
+        if not all(
+            _foot_consistent(modes[i], on_ground[i], at_rest[i], mu[i], *_foot(outcome, i))
+            for i in range(2)
+            if i not in forced
+        ):
+            continue
+        if all(modes[i] is (Domain.STICK if at_rest[i] else modes[i]) for i in free) and all(
+            modes[i] is not Domain.FLIGHT for i in free
+        ):
+            return modes  # every grounded foot stays, every resting one sticks: static friction
+        consistent.append(modes)
+    if len(consistent) == 1:
+        return consistent[0]
+    names = ", ".join("/".join(mode.value for mode in modes) for modes in consistent) or "none"
+    if singular:
+        singular_names = ", ".join("/".join(m.value for m in modes) for modes in singular)
+        return Verdict(
+            "painleve",
+            f"the contact problem is singular (Painleve quantity <= 0) in mode(s) "
+            f"{singular_names}, and not exactly one other mode is consistent ({names}); "
+            f"mu = {mu}",
+        )
+    if not consistent and redundant:
+        return Verdict("contact_redundant", _REDUNDANT)
+    if not consistent:
+        return Verdict("contact_inconsistent", f"no contact mode is consistent (mu = {mu})")
+    return Verdict("contact_ambiguous", f"several contact modes are consistent: {names}")
+
+
+def _foot(outcome: ContactOutcome, i: int) -> tuple[np.ndarray, np.ndarray]:
+    return outcome.forces[i], outcome.accelerations[i]
+
+
+@dataclass(frozen=True)
+class ImpactOutcome:
+    """A consistent impact: the feet's modes just after it (``FLIGHT``: the other foot separates),
+    the impulses (2, 2) in N s per foot (landing foot first) and the post-impact velocity."""
+
+    modes: tuple[Domain, Domain]
+    impulses: np.ndarray
+    qd_plus: np.ndarray
+
+
+def choose_impact(
+    mass_matrix: np.ndarray,
+    jacobians: Sequence[np.ndarray],
+    qd_minus: np.ndarray,
+    mu: tuple[float, float],
+    other_on_ground: bool,
+) -> ImpactOutcome | Verdict:
+    """The impact of a landing foot (``jacobians[0]``), with the other foot (``jacobians[1]``)
+    on the ground or not.
+
+    Candidates: the landing foot sticks or slides either way; the other foot separates, or (when
+    on the ground) sticks or slides. Each is solved with :func:`.contact.contact_impulse` and
+    kept if consistent: normal impulses non-negative, a sticking foot's impulse in its closed cone
+    and its velocity zero, a sliding foot moving in its direction afterwards, a separating foot
+    moving up (or not at all). Outcomes with the same post-impact velocity are one outcome.
+    """
+    landing_modes = (Domain.STICK, *_SLIPS)
+    other_modes = (Domain.FLIGHT, Domain.STICK, *_SLIPS) if other_on_ground else (Domain.FLIGHT,)
+    consistent: list[ImpactOutcome] = []
+    singular, redundant = [], False
+    for modes in itertools.product(landing_modes, other_modes):
+        rows, directions = [], []
+        owners: list[tuple[int, int | None]] = []
+        for foot, mode in enumerate(modes):
+            jac_x, jac_z = jacobians[foot]
+            if mode is Domain.STICK:
+                rows += [jac_x, jac_z]
+                directions += [jac_x, jac_z]
+                owners += [(foot, 0), (foot, 1)]
+            elif mode in _SLIPS:
+                rows.append(jac_z)
+                directions.append(jac_z - mode.slip_direction * mu[foot] * jac_x)
+                owners.append((foot, None))
+        magnitudes, qd_plus, determinant = contact_impulse(
+            mass_matrix, np.array(rows), np.array(directions).T, qd_minus
+        )
+        if not determinant > 0:
+            if any(mode in _SLIPS for mode in modes):
+                singular.append(modes)
+            else:
+                redundant = True
+            continue
+        impulses = np.zeros((2, 2))
+        for (foot, axis), value in zip(owners, magnitudes, strict=True):
+            if axis is None:  # slipping: Lambda_x = -sigma mu Lambda_z
+                impulses[foot] = (-modes[foot].slip_direction * mu[foot] * value, value)
+            else:
+                impulses[foot, axis] = value
+        distinct = not any(np.allclose(qd_plus, c.qd_plus, rtol=0, atol=1e-12) for c in consistent)
+        if distinct and _impact_consistent(
+            modes, impulses, jacobians, qd_plus, mu, other_on_ground
+        ):
+            consistent.append(ImpactOutcome(modes, impulses, qd_plus))
+    if len(consistent) > 1:  # the paper's rule: the sticking impact when its impulse is admissible
+        sticking = [c for c in consistent if c.modes[0] is Domain.STICK]
+        consistent = sticking if sticking else consistent
+    if len(consistent) == 1:
+        return consistent[0]
+    names = ", ".join("/".join(m.value for m in c.modes) for c in consistent) or "none"
+    if singular and not consistent:
+        return Verdict(
+            "painleve",
+            "no impact is consistent and the slipping impact problem is singular "
+            f"(det <= 0) in {len(singular)} mode(s); mu = {mu}",
+        )
+    if not consistent and redundant:
+        return Verdict("contact_redundant", _REDUNDANT)
+    if not consistent:
+        return Verdict("impact_inconsistent", f"no impact outcome is consistent (mu = {mu})")
+    return Verdict("impact_ambiguous", f"several impact outcomes are consistent: {names}")
+
+
+def _impact_consistent(
+    modes: tuple[Domain, Domain],
+    impulses: np.ndarray,
+    jacobians: Sequence[np.ndarray],
+    qd_plus: np.ndarray,
+    mu: tuple[float, float],
+    other_on_ground: bool,
+) -> bool:
+    for foot, mode in enumerate(modes):
+        impulse_x, impulse_z = impulses[foot]
+        velocity_x, velocity_z = jacobians[foot] @ qd_plus
+        if mode is Domain.FLIGHT:  # separating from the ground, or already in the air
+            if other_on_ground and velocity_z < -GROUND_TOL:
+                return False
+            continue
+        elif impulse_z < 0:
+            return False
+        elif mode is Domain.STICK:
+            if abs(impulse_x) > mu[foot] * impulse_z:
+                return False
+        elif not mode.slip_direction * velocity_x > 0:
+            return False
+    return True

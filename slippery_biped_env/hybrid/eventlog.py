@@ -1,0 +1,48 @@
+"""The event log of a simulation: every event in order, the ones not yet reported, and the Zeno
+window that tells real accumulation of events (chattering) from a busy but finite sequence."""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+
+from slippery_biped_env.hybrid.events import Event
+
+__all__ = ["EventLog"]
+
+
+class EventLog:
+    """Events since the last reset; more than ``max_events`` within ``window`` seconds is Zeno.
+
+    :meth:`append` returns the fault detail when the window overflows (naming the edge that
+    accumulates), else None; the simulator decides what to do with it.
+    """
+
+    def __init__(self, window: float, max_events: int):
+        self.window = float(window)
+        self.max_events = int(max_events)
+        self.events: list[Event] = []
+        self._pending: list[Event] = []
+        self._recent: deque[tuple[float, str]] = deque()
+
+    def clear(self) -> None:
+        self.events, self._pending = [], []
+        self._recent.clear()
+
+    def append(self, event: Event) -> str | None:
+        self.events.append(event)
+        self._pending.append(event)
+        self._recent.append((event.time, event.edge))
+        while self._recent and self._recent[0][0] < event.time - self.window:
+            self._recent.popleft()
+        if len(self._recent) <= self.max_events or event.edge.startswith("fault:"):
+            return None
+        edge, count = Counter(edge for _, edge in self._recent).most_common(1)[0]
+        return (
+            f"{len(self._recent)} events within {self.window} s, {count} of them {edge!r} "
+            f"(the accumulating edge)"
+        )
+
+    def take_pending(self) -> list[Event]:
+        """The events logged since the last call (reported by each advance)."""
+        pending, self._pending = self._pending, []
+        return pending
