@@ -15,15 +15,17 @@ orbit is exponentially stable when all lie inside the unit circle.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import newton
+from scipy.optimize import brentq
 
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import HybridSimulator
 
-__all__ = ["PoincareMap", "StabilityResult", "StepFailed", "analyse_gait"]
+__all__ = ["NoConsistentStart", "PoincareMap", "StabilityResult", "StepFailed", "analyse_gait"]
 
 #: Stance-order angles that chart the section (phi, q_sk, q_sh, q_nsk); q_nsh is solved for.
 _FREE_ANGLES = [2, 3, 4, 6]
@@ -32,6 +34,15 @@ _SOLVED_ANGLE = 5
 
 class StepFailed(RuntimeError):
     """The closed loop did not reach the next touchdown cleanly (a fault or a timeout)."""
+
+
+class NoConsistentStart(StepFailed):
+    """A chart point that no pre-impact state has: the swing foot cannot touch the ground."""
+
+
+#: Largest swing-foot height (m) accepted as "on the ground": far above the round-off of the
+#: bracketed solve (~1e-16 m), far below anything physical.
+_GROUND_TOLERANCE_M = 1e-12
 
 
 @dataclass(frozen=True)
@@ -120,11 +131,7 @@ class PoincareMap:
             q = placed(swing_hip)
             return float(biped.evaluate(q, np.zeros(biped.n)).feet[swing].position[1])
 
-        # Solved by a secant search from the last solution: the swing leg is close to vertical
-        # at touchdown, so the foot's height has a second root on the far side of its arc.
-        hip = float(newton(swing_height, self._swing_hip, tol=1e-15, maxiter=50))
-        if abs(swing_height(hip)) > 1e-12:
-            raise StepFailed(f"no swing-hip angle puts the swing foot on the ground near {hip}")
+        hip = _foot_on_ground(swing_height, self._swing_hip)
         self._swing_hip = hip
         q = placed(hip)
         qd_s = np.zeros(biped.n)
@@ -219,6 +226,49 @@ class PoincareMap:
             slip_distance_m=float(info["slip_distance"]),
             edges=info["edges"],
         )
+
+
+def _foot_on_ground(height: Callable[[float], float], guess: float) -> float:
+    """The swing-hip angle that puts the swing foot on the ground, on the side of ``guess``.
+
+    Turning the swing leg about its hip moves the foot on a circle, so the foot's height is a
+    sinusoid of the angle, ``h = a + b cos(t - guess) + c sin(t - guess)``, fitted exactly from four
+    samples. Its roots sit on either side of the lowest point (swing foot behind or in front), and
+    each is bracketed by the lowest and the highest point: Brent's method inside that bracket
+    converges to round-off and cannot diverge (a secant or Newton search can, near the vertical,
+    and a tolerance below round-off makes it fail outright). The brackets are checked on the real
+    function, so a model for which the sinusoid is only approximate still gets a checked root.
+    Raises :class:`NoConsistentStart` when no root exists: the lowest point is above the ground.
+    """
+    h0, h1, h2, h3 = (height(guess + k * math.pi / 2) for k in range(4))
+    cosine, sine = (h0 - h2) / 2, (h1 - h3) / 2
+    lowest = guess + math.atan2(sine, cosine) + math.pi
+    lowest = guess + math.remainder(lowest - guess, 2 * math.pi)  # within pi of the guess
+    # The guess's side of the lowest point: the foot in front of it or behind it.
+    end = lowest + (math.pi if math.sin(guess - lowest) >= 0 else -math.pi)
+    h_low, h_end = height(lowest), height(end)
+    if h_low > 0:
+        raise NoConsistentStart(
+            f"the swing foot cannot reach the ground: its lowest point is {h_low:.3g} m above it"
+        )
+    if h_end < 0:
+        raise NoConsistentStart(f"the hip is below the ground ({h_end:.3g} m at the highest foot)")
+    if h_low == 0 or h_end == 0:
+        return lowest if h_low == 0 else end
+    angle = brentq(
+        height,
+        min(lowest, end),
+        max(lowest, end),
+        xtol=1e-15,
+        maxiter=200,
+        full_output=True,
+        disp=False,
+    )[0]
+    if not abs(height(angle)) <= _GROUND_TOLERANCE_M:
+        raise NoConsistentStart(
+            f"no swing-hip angle puts the swing foot on the ground near {angle}"
+        )
+    return float(angle)
 
 
 def analyse_gait(
