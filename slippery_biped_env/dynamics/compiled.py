@@ -10,26 +10,47 @@ the dynamics of a 7-dof biped cost about a microsecond. Two things close that ga
    of its source, so later runs load it instantly. Without a compiler the function runs in CasADi's
    virtual machine instead, which is slower but gives the same numbers.
 
+The cache is not trusted blindly: loading a damaged shared library can kill the interpreter
+(a truncated file is a SIGBUS, with no traceback). Each library is written with a sidecar,
+``NAME.so.json``, that records its size and SHA-256; a library whose sidecar is missing or does
+not match is rebuilt. Files are written under names unique to the process and thread, then renamed
+into place atomically, so concurrent builds never see half a file. A cache directory that cannot
+be written is replaced, with one warning, by a private directory under the system's temporary
+directory, and if that fails too the functions run in the virtual machine.
+
 Set ``SLIPPERY_BIPED_COMPILE=0`` to force the virtual machine, and ``SLIPPERY_BIPED_CACHE`` to move
 the cache (default ``$XDG_CACHE_HOME/slippery_biped_env`` or ``~/.cache/slippery_biped_env``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import json
 import os
 import shutil
+import stat
 import subprocess
 import tempfile
+import threading
+import uuid
 import warnings
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-__all__ = ["CompiledFunction", "cache_directory", "compile_library", "compile_to_c"]
+__all__ = [
+    "CompiledFunction",
+    "cache_directory",
+    "compile_library",
+    "compile_to_c",
+    "fallback_cache_directory",
+]
 
 _COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno")
+_warned: set[str] = set()  # problems already reported in this process
+_warned_lock = threading.Lock()
 
 
 def cache_directory() -> Path:
@@ -40,11 +61,100 @@ def cache_directory() -> Path:
     return Path(base) / "slippery_biped_env"
 
 
+def fallback_cache_directory() -> Path:
+    """The cache used when :func:`cache_directory` cannot be written: private to this user."""
+    user = os.getuid() if hasattr(os, "getuid") else os.getlogin()
+    return Path(tempfile.gettempdir()) / f"slippery_biped_env-{user}"
+
+
 def _compiler() -> str | None:
     for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if name and shutil.which(name):
             return name
     return None
+
+
+def _warn_once(key: str, message: str) -> None:
+    with _warned_lock:
+        if key in _warned:
+            return
+        _warned.add(key)
+    warnings.warn(message, RuntimeWarning, stacklevel=3)
+
+
+def _sidecar(library: Path) -> Path:
+    return library.with_name(library.name + ".json")
+
+
+def _problem(library: Path) -> str | None:
+    """Why ``library`` must not be loaded (None: it is the file its sidecar recorded)."""
+    try:
+        record = json.loads(_sidecar(library).read_text())
+        size, digest = int(record["size"]), str(record["sha256"])
+    except FileNotFoundError:
+        return "no sidecar"
+    except (OSError, ValueError, TypeError, KeyError) as error:
+        return f"unreadable sidecar ({error})"
+    try:
+        if library.stat().st_size != size:
+            return f"size {library.stat().st_size} bytes, recorded {size}"
+        if hashlib.sha256(library.read_bytes()).hexdigest() != digest:
+            return "checksum differs from the recorded one"
+    except OSError as error:
+        return f"unreadable ({error})"
+    return None
+
+
+def _unique(path: Path) -> Path:
+    """A temporary name beside ``path``, unique to this process, thread and call."""
+    tag = f"{os.getpid()}.{threading.get_ident()}.{uuid.uuid4().hex}"
+    return path.with_name(f".{path.name}.{tag}.tmp")
+
+
+def _write_atomically(path: Path, data: bytes, mode: int) -> None:
+    temporary = _unique(path)
+    try:
+        with open(temporary, "xb") as file:
+            file.write(data)
+            file.flush()
+            os.fsync(file.fileno())
+        temporary.chmod(mode)
+        os.replace(temporary, path)  # atomic: a reader sees the old file or the new one
+    finally:
+        with contextlib.suppress(OSError):
+            temporary.unlink()
+
+
+def _store(directory: Path, name: str, data: bytes, *, private: bool) -> Path:
+    """Write a library and its sidecar into ``directory`` (OSError if it cannot be written)."""
+    directory.mkdir(parents=True, exist_ok=True, mode=0o700 if private else 0o777)
+    if private:  # a shared temporary directory: only a directory of our own is safe to load from
+        info = directory.stat()
+        if (hasattr(os, "getuid") and info.st_uid != os.getuid()) or info.st_mode & (
+            stat.S_IWGRP | stat.S_IWOTH
+        ):
+            raise PermissionError(f"{directory} is not private to this user")
+    library = directory / name
+    record = {"size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+    _write_atomically(library, data, 0o755)
+    _write_atomically(_sidecar(library), json.dumps(record).encode(), 0o644)
+    return library
+
+
+def _build(
+    functions: list[ca.Function], library_name: str, compiler: str, scratch: Path
+) -> bytes | str:
+    """The compiled library's bytes, or the compiler's complaint."""
+    result = subprocess.run(  # relative names: the same source gives the same bytes
+        [compiler, *_COMPILE_FLAGS, f"{library_name}.c", "-o", f"{library_name}.so", "-lm"],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=scratch,
+    )
+    if result.returncode != 0:
+        return result.stderr[:400]
+    return (scratch / f"{library_name}.so").read_bytes()
 
 
 def compile_to_c(function: ca.Function) -> ca.Function:
@@ -55,19 +165,29 @@ def compile_to_c(function: ca.Function) -> ca.Function:
 def compile_library(functions: list[ca.Function], library_name: str) -> list[ca.Function]:
     """Generate several functions into one C file, compile it once (or reuse the cache), load.
 
-    Falls back to the functions themselves, with a warning, when no C compiler is available or
-    ``SLIPPERY_BIPED_COMPILE=0`` is set.
+    Falls back to the functions themselves, with a warning, when no C compiler is available, the
+    compiler fails, no cache directory can be written, or ``SLIPPERY_BIPED_COMPILE=0`` is set.
     """
     if os.environ.get("SLIPPERY_BIPED_COMPILE", "1") == "0":
         return functions
     compiler = _compiler()
     if compiler is None:
-        warnings.warn(
-            "no C compiler found: CasADi functions run in its virtual machine (slower)",
-            RuntimeWarning,
-            stacklevel=2,
+        _warn_once(
+            "compiler", "no C compiler found: CasADi functions run in its virtual machine (slower)"
         )
         return functions
+    try:
+        library = _library(functions, library_name, compiler)
+    except OSError as error:  # no scratch space for the generated C
+        _warn_once("scratch", f"cannot generate C ({error}): using CasADi's VM (slower)")
+        return functions
+    if library is None:
+        return functions
+    return [ca.external(function.name(), str(library)) for function in functions]
+
+
+def _library(functions: list[ca.Function], library_name: str, compiler: str) -> Path | None:
+    """The intact cached library of ``functions``, built and stored if needed (None: no library)."""
     with tempfile.TemporaryDirectory() as scratch:
         source_path = Path(scratch) / f"{library_name}.c"
         generator = ca.CodeGenerator(source_path.name, {"with_header": False})
@@ -76,21 +196,56 @@ def compile_library(functions: list[ca.Function], library_name: str) -> list[ca.
         generator.generate(scratch + os.sep)
         source = source_path.read_bytes()
         key = hashlib.sha256(source + " ".join(_COMPILE_FLAGS).encode()).hexdigest()[:20]
-        library = cache_directory() / f"{library_name}_{key}.so"
-        if not library.exists():
-            library.parent.mkdir(parents=True, exist_ok=True)
-            partial = library.with_suffix(f".{os.getpid()}.tmp")
-            command = [compiler, *_COMPILE_FLAGS, str(source_path), "-o", str(partial), "-lm"]
-            result = subprocess.run(command, capture_output=True, text=True, check=False)
-            if result.returncode != 0:
-                warnings.warn(
-                    f"compiling {library_name} failed, using CasADi's VM: {result.stderr[:400]}",
-                    RuntimeWarning,
-                    stacklevel=2,
+        name = f"{library_name}_{key}.so"
+        primary, fallback = cache_directory(), fallback_cache_directory()
+        library = _cached(primary / name) or _cached(fallback / name)
+        if library is None:
+            data = _build(functions, library_name, compiler, Path(scratch))
+            if isinstance(data, str):
+                _warn_once(
+                    f"build:{library_name}",
+                    f"compiling {library_name} failed, using CasADi's VM: {data}",
                 )
-                return functions
-            partial.replace(library)  # atomic: a concurrent run never loads half a library
-    return [ca.external(function.name(), str(library)) for function in functions]
+                return None
+            library = _store_somewhere(primary, fallback, name, data)
+            if library is None:
+                return None
+    return library
+
+
+def _cached(library: Path) -> Path | None:
+    """``library`` if it is there and intact; a damaged one is reported (and later replaced)."""
+    try:
+        if not library.exists():
+            return None
+    except OSError:  # an unreadable directory holds nothing we can use
+        return None
+    problem = _problem(library)
+    if problem is None:
+        return library
+    if problem != "no sidecar":  # a library of an older version, not damage
+        _warn_once(f"damaged:{library}", f"rebuilding the cached {library}: {problem}")
+    return None
+
+
+def _store_somewhere(primary: Path, fallback: Path, name: str, data: bytes) -> Path | None:
+    """Store in the cache, else in the private fallback (one warning each); None if neither."""
+    try:
+        return _store(primary, name, data, private=False)
+    except OSError as error:
+        _warn_once(
+            f"unwritable:{primary}",
+            f"the compile cache {primary} cannot be written ({error}): using {fallback}",
+        )
+    try:
+        return _store(fallback, name, data, private=True)
+    except OSError as error:
+        _warn_once(
+            f"unwritable:{fallback}",
+            f"no compile cache can be written ({error}): CasADi functions run in its virtual"
+            " machine (slower)",
+        )
+    return None
 
 
 def _with_dense_outputs(function: ca.Function) -> ca.Function:
