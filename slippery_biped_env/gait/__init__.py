@@ -7,6 +7,8 @@ from slippery_biped_env.gait.library import (
     available_gaits,
     gait_path,
     load_gait,
+    shipped_gaits,
+    user_gait_directory,
 )
 from slippery_biped_env.gait.poincare import PoincareMap, StabilityResult, analyse_gait
 from slippery_biped_env.gait.problem import GaitProblem, Phase
@@ -27,5 +29,7 @@ __all__ = [
     "available_gaits",
     "gait_path",
     "load_gait",
+    "shipped_gaits",
     "solve_gait",
+    "user_gait_directory",
 ]

@@ -7,7 +7,9 @@
 
 ``optimize`` solves one gait from a cold start (IPOPT prints its iterations), analyses its
 stability in the hybrid simulator and writes it as JSON. ``library`` rebuilds the shipped gaits of
-a family at the paper's speeds, one file at a time, so an interrupted run keeps what it finished.
+a family at the paper's speeds, one file at a time, so an interrupted run keeps what it finished;
+it writes to the user's gait directory (``--output-dir`` to choose another), never into the
+installed package.
 ``reproduce`` checks the paper's claims in simulation and writes the table (markdown and JSON).
 """
 
@@ -22,10 +24,11 @@ from tqdm import tqdm
 from slippery_biped_env.gait.gait import Gait
 from slippery_biped_env.gait.library import (
     FAMILIES,
-    LIBRARY_DIR,
     PAPER_SPEEDS_MPS,
     load_gait,
+    shipped_gaits,
     shipped_problem,
+    user_gait_directory,
 )
 from slippery_biped_env.gait.poincare import analyse_gait
 from slippery_biped_env.gait.problem import GaitProblem
@@ -82,7 +85,13 @@ def main(argv: list[str] | None = None) -> int:
     many = commands.add_parser("library", help="rebuild the shipped gaits of a family")
     many.add_argument("--family", choices=FAMILIES, default="sticky")
     many.add_argument("--intervals", type=int, default=32, help="as for optimize")
-    many.add_argument("--output-dir", type=Path, default=LIBRARY_DIR)
+    many.add_argument(
+        "--output-dir",
+        "--out",
+        type=Path,
+        default=None,
+        help=f"where the gait files go (default {user_gait_directory()})",
+    )
     show = commands.add_parser("show", help="print a gait's summary")
     show.add_argument("gait", help="a shipped gait's name or a gait file")
     claims = commands.add_parser("reproduce", help="check the paper's claims in simulation")
@@ -113,12 +122,17 @@ def main(argv: list[str] | None = None) -> int:
             print(summary(gait))
             print(f"saved {path}")
         else:
+            output_dir = args.output_dir or user_gait_directory()
             for speed in tqdm(PAPER_SPEEDS_MPS, desc=f"{args.family} gaits", unit="gait"):
                 problem = shipped_problem(args.family, speed, None, args.intervals)
                 gait = optimise(problem, verbose=False, analyse=True)
-                gait.save(args.output_dir / f"{gait.name}.json")
+                path = gait.save(output_dir / f"{gait.name}.json")
                 tqdm.write(summary(gait))
-    except (ValueError, GaitOptimizationError) as error:
+                if gait.name in shipped_gaits():
+                    tqdm.write(f"saved {path} (a shipped gait has this name: load it by path)")
+                else:
+                    tqdm.write(f"saved {path}")
+    except (ValueError, GaitOptimizationError, OSError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -142,7 +142,7 @@ class Gait:
             data = json.loads(path.read_text())
         except FileNotFoundError:
             raise GaitFileError(f"no gait file at {path}") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        except (ValueError, UnicodeDecodeError, RecursionError) as error:  # JSONDecodeError too
             raise GaitFileError(f"{path} is not valid JSON: {error}") from None
         return cls.from_dict(data, source=str(path))
 
@@ -173,9 +173,7 @@ class Gait:
                 f"{source}: 'impact' {impact!r} does not match the first domain"
                 f" {orbit[0].domain.value!r}"
             )
-        analysis = reader.get("analysis", dict)
-        for key in ("total_mass_kg", "gravity_mps2", "actuator_dofs"):
-            reader.get(f"analysis.{key}", list if key == "actuator_dofs" else (int, float))
+        analysis = reader.analysis(n, alpha.shape[0])
         p0, p1 = reader.number("p0"), reader.number("p1")
         if p0 == p1:
             raise GaitFileError(f"{source}: 'p0' and 'p1' must differ")
@@ -235,6 +233,26 @@ def _plain(value: Any) -> Any:
     return value
 
 
+#: The scalar fields of a converged stability record (see ``StabilityResult.as_dict``).
+_STABILITY_NUMBERS = (
+    "max_multiplier",
+    "residual",
+    "step_duration_s",
+    "step_length_m",
+    "peak_cone_usage",
+    "positive_work_j",
+    "slip_distance_m",
+)
+
+
+def _finite(value: int | float) -> bool:
+    """math.isfinite, for JSON integers too large for a float as well (they are not finite)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _numbers_only(value: Any) -> bool:
     """JSON numbers (not strings, not booleans) at every leaf of nested lists."""
     if isinstance(value, list):
@@ -287,15 +305,53 @@ class _Reader:
 
     def number(self, key: str, *, positive: bool = False) -> float:
         value = self._lookup(key)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float))
-            or not math.isfinite(value)
-        ):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
             raise GaitFileError(f"{self.source}: field {key!r} must be a finite number")
         if positive and value <= 0:
             raise GaitFileError(f"{self.source}: field {key!r} must be positive")
         return float(value)
+
+    def analysis(self, n: int, m: int) -> dict[str, Any]:
+        """The analysis record, with every field the package reads checked (n dofs, m motors)."""
+        analysis = self.get("analysis", dict)
+        self.number("analysis.total_mass_kg", positive=True)
+        self.number("analysis.gravity_mps2", positive=True)
+        dofs = self.get("analysis.actuator_dofs", list)
+        if (
+            len(dofs) != m
+            or not all(isinstance(d, int) and not isinstance(d, bool) and 0 <= d < n for d in dofs)
+            or len(set(dofs)) != m
+        ):
+            raise GaitFileError(
+                f"{self.source}: field 'analysis.actuator_dofs' must list {m} distinct dof"
+                f" indices in [0, {n})"
+            )
+        if "stability" in analysis:
+            self.stability("analysis.stability", n)
+        return analysis
+
+    def stability(self, key: str, n: int) -> None:
+        """A stability record as :func:`~slippery_biped_env.gait.poincare.analyse_gait` writes."""
+        self.get(key, dict)
+        self.number(f"{key}.mu", positive=True)
+        self.array(f"{key}.pd_gains", 1, columns=2)
+        self.number(f"{key}.orbit_peak_cone_usage")
+        for controller in ("io", "pd"):
+            entry = f"{key}.{controller}"
+            record = self.get(entry, dict)
+            if "converged" in record and not self.get(f"{entry}.converged", bool):
+                self.get(f"{entry}.error", str)
+                continue
+            for name in _STABILITY_NUMBERS:
+                self.number(f"{entry}.{name}")
+            self.get(f"{entry}.newton_iterations", int)
+            self.array(f"{entry}.fixed_point", 1)
+            self.array(f"{entry}.pre_impact_q", 1, columns=n)
+            self.array(f"{entry}.pre_impact_qd", 1, columns=n)
+            self.array(f"{entry}.multipliers", 2, columns=2)
+            edges = self.get(f"{entry}.edges", list)
+            if not all(isinstance(edge, str) for edge in edges):
+                raise GaitFileError(f"{self.source}: field '{entry}.edges' must list strings")
 
     def choice(self, key: str, options: tuple[str, ...]) -> str:
         value = self.get(key, str)
@@ -319,7 +375,7 @@ class _Reader:
             raise GaitFileError(f"{self.source}: field {key!r} must be numeric")
         try:
             array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # JSON integers can exceed any float
             raise GaitFileError(f"{self.source}: field {key!r} must be numeric") from None
         if array.ndim != ndim or array.size == 0:
             raise GaitFileError(f"{self.source}: field {key!r} must be a {ndim}-d array")

@@ -1,7 +1,16 @@
-"""The shipped gait library: solved gaits stored as JSON next to this module, loadable by name."""
+"""The gait library: solved gaits stored as JSON, loadable by name.
+
+The shipped gaits live next to this module and are package data (they are in every wheel). Gaits
+a user solves or rebuilds go to a user directory instead (never into the installed package):
+``$SLIPPERY_BIPED_GAITS``, else ``$XDG_DATA_HOME/slippery_biped_env/gaits``, else
+``~/.local/share/slippery_biped_env/gaits``. Names resolve to the shipped gaits first, so that
+``SlipperyBiped-v0`` means the same gait on every machine; a user gait whose name does not ship
+loads by name too, and any gait file loads by its path.
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from slippery_biped_env.gait.gait import Gait
@@ -14,7 +23,9 @@ __all__ = [
     "available_gaits",
     "gait_path",
     "load_gait",
+    "shipped_gaits",
     "shipped_problem",
+    "user_gait_directory",
 ]
 
 LIBRARY_DIR = Path(__file__).resolve().parent / "library"
@@ -42,24 +53,50 @@ def shipped_problem(
     raise ValueError(f"unknown gait family {family!r}: choose one of {FAMILIES}")
 
 
+def user_gait_directory() -> Path:
+    """Where rebuilt and user-solved gaits are written by default, and found by name."""
+    if os.environ.get("SLIPPERY_BIPED_GAITS"):
+        return Path(os.environ["SLIPPERY_BIPED_GAITS"])
+    base = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
+    return Path(base) / "slippery_biped_env" / "gaits"
+
+
+def _named(directory: Path) -> dict[str, Path]:
+    try:
+        return {path.stem: path for path in directory.glob("*.json") if path.is_file()}
+    except OSError:  # an unreadable user directory holds no gaits
+        return {}
+
+
+def _by_name() -> dict[str, Path]:
+    """Every gait that loads by name: the user's, then the shipped ones over them."""
+    return {**_named(user_gait_directory()), **_named(LIBRARY_DIR)}
+
+
+def shipped_gaits() -> list[str]:
+    """Names of the gaits that ship with the package (the same on every machine)."""
+    return sorted(_named(LIBRARY_DIR))
+
+
 def available_gaits() -> list[str]:
-    """Names of the shipped gaits, e.g. ``sticky-0.30``."""
-    return sorted(path.stem for path in LIBRARY_DIR.glob("*.json"))
+    """Names of the gaits that load by name (shipped, and the user's), e.g. ``sticky-0.30``."""
+    return sorted(_by_name())
 
 
 def gait_path(name_or_path: str | Path) -> Path:
-    """The file of a shipped gait's name, or an existing gait file's path."""
-    if isinstance(name_or_path, str) and name_or_path in available_gaits():
-        return LIBRARY_DIR / f"{name_or_path}.json"
+    """The file of a gait's name (shipped first, then the user's), or a gait file's path."""
+    named = _by_name()
+    if isinstance(name_or_path, str) and name_or_path in named:
+        return named[name_or_path]
     path = Path(name_or_path)
     if path.suffix == ".json" and path.is_file():
         return path
     raise ValueError(
         f"unknown gait {str(name_or_path)!r}: give a gait file's path or one of "
-        f"{', '.join(available_gaits()) or '(none shipped)'}"
+        f"{', '.join(sorted(named)) or '(none shipped)'}"
     )
 
 
 def load_gait(name_or_path: str | Path) -> Gait:
-    """Load a shipped gait by name, or any gait file by path."""
+    """Load a gait by name (see :func:`gait_path`), or any gait file by path."""
     return Gait.load(gait_path(name_or_path))

@@ -44,6 +44,20 @@ def test_round_trip_is_exact(gait, tmp_path):
         (lambda d: d["orbit"][0].update(domain="flight"), "no flight phase"),
         (lambda d: d.update(alpha=[[str(v) for v in r] for r in d["alpha"]]), "must be numeric"),
         (lambda d: d["analysis"].pop("total_mass_kg"), "analysis.total_mass_kg"),
+        (lambda d: d["analysis"].update(actuator_dofs=[3, 4, 5, 99]), "actuator_dofs' must list"),
+        (lambda d: d["analysis"].update(actuator_dofs=[3, 3, 5, 6]), "4 distinct dof indices"),
+        (lambda d: d["analysis"].update(actuator_dofs=[3, 4, 5]), "actuator_dofs' must list"),
+        (lambda d: d["analysis"].update(total_mass_kg=10**400), "must be a finite number"),
+        (lambda d: d["analysis"].update(gravity_mps2=-9.81), "gravity_mps2' must be positive"),
+        (lambda d: d["alpha"][0].__setitem__(0, 10**400), "'alpha' must be numeric"),
+        (lambda d: d.update(cost=-(10**400)), "'cost' must be a finite number"),
+        (lambda d: d["analysis"]["stability"].pop("pd"), "missing field 'analysis.stability.pd'"),
+        (lambda d: d["analysis"]["stability"]["io"].pop("max_multiplier"), "io.max_multiplier"),
+        (lambda d: d["analysis"]["stability"]["io"].update(converged="yes"), "io.converged"),
+        (lambda d: d["analysis"]["stability"]["io"].update(converged=False), "io.error"),
+        (lambda d: d["analysis"]["stability"]["pd"].update(edges=[1]), "edges' must list"),
+        (lambda d: d["analysis"]["stability"].update(pd_gains=[600]), "needs 2 columns"),
+        (lambda d: d["analysis"].update(stability=[]), "stability' must be a dict"),
     ],
 )
 def test_malformed_files_are_named(gait, tmp_path, change, message):
@@ -68,9 +82,10 @@ def test_mcot_plus_pairs_each_torque_with_its_own_joint(amber, gait):
 
 def test_not_json_and_missing_files_are_named(tmp_path):
     path = tmp_path / "broken.json"
-    path.write_text("{not json")
-    with pytest.raises(GaitFileError, match="not valid JSON"):
-        Gait.load(path)
+    for text in ("{not json", '{"cost": ' + "9" * 5000 + "}", "[" * 100_000):
+        path.write_text(text)  # not JSON; an integer too long to parse; nesting too deep
+        with pytest.raises(GaitFileError, match="not valid JSON"):
+            Gait.load(path)
     with pytest.raises(GaitFileError, match="no gait file"):
         Gait.load(tmp_path / "absent.json")
 
@@ -107,8 +122,64 @@ def test_command_line_optimises_and_saves_a_gait(tmp_path):
     assert shown.returncode == 0 and "sticky-0.30" in shown.stdout
 
 
+def test_command_line_show_names_bad_analysis_fields_without_a_traceback(gait, tmp_path):
+    broken = {
+        "dofs": lambda d: d["analysis"].update(actuator_dofs=[3, 4, 5, 70]),
+        "stability": lambda d: d["analysis"]["stability"]["io"].pop("step_duration_s"),
+        "huge": lambda d: d["analysis"].update(gravity_mps2=10**400),
+    }
+    for name, change in broken.items():
+        data = gait.to_dict()
+        change(data)
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(data))
+        result = _cli("show", str(path))
+        assert result.returncode == 2, result.stderr
+        assert result.stderr.startswith("error:") and "Traceback" not in result.stderr
+        assert str(path) in result.stderr
+
+
 def test_command_line_rejects_bad_arguments():
     result = _cli("optimize", "--family", "sticky", "--speed", "-1")
     assert result.returncode == 2 and "--speed must be positive" in result.stderr
     result = _cli("show", "no-such-gait")
     assert result.returncode == 2 and "unknown gait" in result.stderr
+
+
+def test_user_gaits_load_by_name_and_never_shadow_the_shipped_ones(gait, tmp_path, monkeypatch):
+    from slippery_biped_env.gait import available_gaits, shipped_gaits, user_gait_directory
+    from slippery_biped_env.gait.library import LIBRARY_DIR
+
+    monkeypatch.setenv("SLIPPERY_BIPED_GAITS", str(tmp_path / "gaits"))
+    assert user_gait_directory() == tmp_path / "gaits"
+    assert available_gaits() == shipped_gaits()  # no user directory yet: nothing extra
+    mine = gait.save(tmp_path / "gaits" / "mine-0.30.json")
+    gait.save(tmp_path / "gaits" / "sticky-0.30.json")  # a rebuilt copy of a shipped gait
+    assert gait_path("mine-0.30") == mine
+    assert load_gait("mine-0.30").to_dict() == gait.to_dict()
+    assert gait_path("sticky-0.30") == LIBRARY_DIR / "sticky-0.30.json"
+    assert "mine-0.30" in available_gaits() and "mine-0.30" not in shipped_gaits()
+
+
+def test_command_line_library_writes_to_the_user_directory_not_the_package(tmp_path, monkeypatch):
+    """The rebuild itself takes minutes, so the solver is replaced by the shipped solutions."""
+    from slippery_biped_env.gait import __main__ as cli
+    from slippery_biped_env.gait.library import LIBRARY_DIR
+
+    monkeypatch.setenv("SLIPPERY_BIPED_GAITS", str(tmp_path / "gaits"))
+    solved = []
+
+    def shipped_solution(problem, *, verbose, analyse):
+        solved.append(problem)
+        return load_gait(f"sticky-{problem.speed_mps:.2f}")
+
+    monkeypatch.setattr(cli, "optimise", shipped_solution)
+    before = {path: path.stat().st_mtime_ns for path in LIBRARY_DIR.glob("*.json")}
+    assert cli.main(["library", "--family", "sticky"]) == 0
+    assert len(solved) == 4
+    assert sorted(p.name for p in (tmp_path / "gaits").iterdir()) == [
+        f"sticky-{speed}.json" for speed in ("0.26", "0.30", "0.38", "0.42")
+    ]
+    assert {path: path.stat().st_mtime_ns for path in LIBRARY_DIR.glob("*.json")} == before
+    assert cli.main(["library", "--family", "sticky", "--out", str(tmp_path / "elsewhere")]) == 0
+    assert len(list((tmp_path / "elsewhere").glob("sticky-*.json"))) == 4
