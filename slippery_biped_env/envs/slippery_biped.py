@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 
 from slippery_biped_env.control import InputOutputLinearizing, OutputPD
 from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.envs import arguments
 from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer
 from slippery_biped_env.envs.task import RewardWeights, WalkingTask
@@ -52,7 +53,10 @@ _MAX_SUBSTEP_S, _SUBSTEPS_PER_CALL, _TOLERANCE = 2.5e-3, 4, 1e-8
 _ANGLE, _RATE, _SPEED = (-np.pi, np.pi), (-50.0, 50.0), (-10.0, 10.0)
 #: Bounds of the observation (see the table in the class docstring); values are clipped to them.
 _OBSERVATION_BOUNDS = np.array(
-    [(0.0, 2.0), *[_ANGLE] * 5, _SPEED, _SPEED, *[_RATE] * 5, (-2.0, 3.0), (-1.0, 1.0), (0.0, 10.0)]
+    [
+        *[(0.0, 2.0), *[_ANGLE] * 5, _SPEED, _SPEED, *[_RATE] * 5, (-2.0, 3.0), (-1.0, 1.0)],
+        (0.0, arguments.MAX_FRICTION),
+    ]
 )
 
 
@@ -136,18 +140,26 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     of the registration:
     3000 steps (30 s at the default 10 ms control period, 30 or more walking steps).
 
+    A terminated episode is over: until the next ``reset``, ``step`` raises
+    ``gymnasium.error.ResetNeeded`` (as it does before the first ``reset``). A hybrid simulation
+    that has faulted has no consistent continuation, and a fall is treated alike, so stepping on
+    never returns made-up transitions (Gymnasium's MuJoCo envs keep simulating instead). Vector
+    envs and stable-baselines3 reset a terminated copy before stepping it again.
+
     ## Arguments
-    ``gym.make("SlipperyBiped-v0", **kwargs)``:
+    ``gym.make("SlipperyBiped-v0", **kwargs)``. Each is checked when the env is made; a bad one
+    raises a ``TypeError`` (wrong kind) or a ``ValueError`` (out of range) that names it:
 
     | Argument | Default | Meaning |
     |----------|---------|---------|
-    | ``friction`` | ``(0.1, 1.0)`` | mu, or a (low, high) range drawn uniformly per episode |
-    | ``friction_patches`` | ``None`` | ``(x_start, x_end, mu)`` strips (x in m, first foot at 0) |
+    | ``friction`` | ``(0.1, 1.0)`` | mu in (0, 10], or a (low, high) range drawn per episode |
+    | ``friction_patches`` | ``None`` | ``(x_start, x_end, mu)`` strips (x in m, first foot at 0;
+    mu in (0, 10]), a sequence of triples or an (n, 3) array |
     | ``gait`` | ``"slippery-0.30"`` | a shipped gait's name or a gait file's path |
     | ``action_mode`` | ``"residual"`` | ``"residual"`` over the reference, or ``"torque"`` |
     | ``residual_scale`` | ``10.0`` | N m per unit action in residual mode |
     | ``reference_controller`` | ``"pd"`` | ``"pd"`` (the robot's) or ``"io"`` (IO-linearising) |
-    | ``pd_gains`` | ``(600.0, 40.0)`` | Kp (N m/rad), Kd (N m s/rad) of the PD reference |
+    | ``pd_gains`` | ``(600.0, 40.0)`` | Kp in [0, 1e6] N m/rad, Kd in [0, 1e4] N m s/rad |
     | ``io_epsilon`` | ``20.0`` | 1/s, convergence rate of the IO reference |
     | ``control_period`` | ``0.01`` | s per env step |
     | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
@@ -156,7 +168,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
     | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
     | ``render_mode`` | ``None`` | ``"human"`` or ``"rgb_array"`` (MuJoCo) |
-    | ``width``, ``height`` | ``480, 360`` | rendered image size, pixels |
+    | ``width``, ``height`` | ``480, 360`` | rendered image size, pixels (rgb_array: at most the
+    model's framebuffer, 1280 x 960) |
     | ``physics`` | ``"hybrid"`` | the exact hybrid simulator (the MuJoCo backend comes later) |
 
     ## Version History
@@ -187,34 +200,30 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         physics: str = "hybrid",
     ):
         EzPickle.__init__(self, **_local_arguments(locals()))
-        self._friction_range = _friction_range(friction)
-        self._patches: tuple[tuple[float, float, float], ...] = tuple(
-            (float(x_start), float(x_end), float(mu))
-            for x_start, x_end, mu in friction_patches or ()
-        )
-        FrictionField.of(self._friction_range[0], self._patches)  # validates the patches
-        for x_start, x_end, mu in self._patches:
-            if not mu > 0:  # frictionless ground is a simulator limit, not an episode
-                raise ValueError(f"friction patch ({x_start}, {x_end}, {mu}) needs mu > 0")
-        if action_mode not in ("residual", "torque"):
-            raise ValueError(f"action_mode must be 'residual' or 'torque', not {action_mode!r}")
-        if reference_controller not in ("pd", "io"):
-            raise ValueError(
-                f"reference_controller must be 'pd' or 'io', not {reference_controller!r}"
-            )
+        self._friction_range = arguments.friction_range(friction)
+        self._patches = arguments.friction_patches(friction_patches)
+        FrictionField.of(self._friction_range[0], self._patches)  # where the strips lie
+        arguments.choice("action_mode", action_mode, ("residual", "torque"))
+        arguments.choice("reference_controller", reference_controller, ("pd", "io"))
         if physics != "hybrid":
             raise ValueError(f"physics={physics!r} is not available: only 'hybrid' (exact) for now")
-        for name, value in (
-            ("residual_scale", residual_scale),
-            ("control_period", control_period),
-            ("io_epsilon", io_epsilon),
-        ):
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, not {value!r}")
-        if not (math.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
+        residual_scale = arguments.positive_number("residual_scale", residual_scale)
+        control_period = arguments.positive_number("control_period", control_period)
+        io_epsilon = arguments.positive_number("io_epsilon", io_epsilon)
+        pd_gains = arguments.pd_gains(pd_gains)
+        reset_noise_scale = arguments.finite_number("reset_noise_scale", reset_noise_scale)
+        if not reset_noise_scale >= 0:
             raise ValueError(f"reset_noise_scale must be >= 0, not {reset_noise_scale!r}")
+        observe_friction = arguments.flag("observe_friction", observe_friction)
+        weights = RewardWeights(
+            arguments.finite_number("progress_reward_weight", progress_reward_weight),
+            arguments.finite_number("survival_reward_weight", survival_reward_weight),
+            arguments.finite_number("energy_cost_weight", energy_cost_weight),
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
+        self._render_size = arguments.image_size(width, height)
+        arguments.gait(gait)
 
         self.gait = load_gait(gait)
         self.action_mode = action_mode
@@ -226,6 +235,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_period)}
 
         biped = BipedDynamics.from_robot(self.gait.robot)
+        if render_mode == "rgb_array":
+            arguments.fits_framebuffer(self._render_size, biped.mjmodel)
         alpha, p0, p1 = self.gait.controller_gait()
         phase = self.gait.phase_variable
         controller: Controller
@@ -247,15 +258,12 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._chart = PoincareMap(simulator)
         self._task = WalkingTask(
             nominal_speed_mps=self.gait.speed_mps,
-            weights=RewardWeights(
-                progress_reward_weight, survival_reward_weight, energy_cost_weight
-            ),
+            weights=weights,
         )
         self._torque_limit = float(np.max(np.abs(biped.torque_limits)))
         self._mass_kg, self._gravity = biped.tree.total_mass, -biped.tree.gravity[1]
         self._weight_n = self._mass_kg * self._gravity
         self._renderer: BipedRenderer | None = None
-        self._render_size = (int(width), int(height))
 
         low, high = _OBSERVATION_BOUNDS[:, 0], _OBSERVATION_BOUNDS[:, 1]
         if not observe_friction:
@@ -267,6 +275,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._start_x = 0.0
         self._steps_walked = 0
         self._hip_x = 0.0
+        self._episode_over: str | None = "call reset() before step()"
 
     # ----------------------------------------------------------------- the Gymnasium API
 
@@ -294,6 +303,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         features = self._physics.features()
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0
+        self._episode_over = None
         observation = self._observation(features)
         info = self._info(features, None, events=list(sim.events), reason=None)
         info["impact_loss"] = sim.totals["impact_loss"]  # the touchdown the episode starts with
@@ -301,6 +311,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         return observation, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._episode_over is not None:
+            raise ResetNeeded(self._episode_over)
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
             raise ValueError(f"the action must have shape (4,), not {action.shape}")
@@ -325,6 +337,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         )
         if reason is not None:
             terms["reward_survival"] = 0.0
+            self._episode_over = f"the episode has terminated ({reason}): call reset() first"
         reward = terms["reward_progress"] + terms["reward_survival"] + terms["reward_energy"]
         info = self._info(features, result, events=result.events, reason=reason)
         info.update(terms)
@@ -401,20 +414,6 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "mcot_plus": mcot,
             "termination_reason": reason,
         }
-
-
-def _friction_range(friction: float | tuple[float, float]) -> tuple[float, float]:
-    values = (friction, friction) if np.isscalar(friction) else tuple(friction)  # type: ignore[arg-type]
-    if len(values) != 2:
-        raise ValueError(f"friction must be a number or a (low, high) pair, not {friction!r}")
-    low, high = (float(v) for v in values)  # type: ignore[arg-type]
-    if not (math.isfinite(low) and math.isfinite(high) and 0 < low <= high):
-        raise ValueError(f"friction must be positive and finite with low <= high, not {friction!r}")
-    if high > _OBSERVATION_BOUNDS[-1, 1]:
-        raise ValueError(
-            f"friction above {_OBSERVATION_BOUNDS[-1, 1]} is outside the model's range"
-        )
-    return low, high
 
 
 def _local_arguments(scope: dict[str, Any]) -> dict[str, Any]:
