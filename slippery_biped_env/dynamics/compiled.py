@@ -141,9 +141,7 @@ def _store(directory: Path, name: str, data: bytes, *, private: bool) -> Path:
     return library
 
 
-def _build(
-    functions: list[ca.Function], library_name: str, compiler: str, scratch: Path
-) -> bytes | str:
+def _build(library_name: str, compiler: str, scratch: Path) -> bytes | str:
     """The compiled library's bytes, or the compiler's complaint."""
     result = subprocess.run(  # relative names: the same source gives the same bytes
         [compiler, *_COMPILE_FLAGS, f"{library_name}.c", "-o", f"{library_name}.so", "-lm"],
@@ -200,7 +198,7 @@ def _library(functions: list[ca.Function], library_name: str, compiler: str) -> 
         primary, fallback = cache_directory(), fallback_cache_directory()
         library = _cached(primary / name) or _cached(fallback / name)
         if library is None:
-            data = _build(functions, library_name, compiler, Path(scratch))
+            data = _build(library_name, compiler, Path(scratch))
             if isinstance(data, str):
                 _warn_once(
                     f"build:{library_name}",

@@ -169,9 +169,10 @@ def image_size(width: Any, height: Any) -> tuple[int, int]:
     for name, value in (("width", width), ("height", height)):
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
             raise TypeError(f"{name} must be a whole number of pixels, not {value!r}")
-        if not 1 <= value <= MAX_IMAGE_SIZE:
+        pixels = int(value)
+        if not 1 <= pixels <= MAX_IMAGE_SIZE:
             raise ValueError(f"{name} must lie in [1, {MAX_IMAGE_SIZE}] pixels, not {value!r}")
-        size.append(int(value))
+        size.append(pixels)
     return size[0], size[1]
 
 

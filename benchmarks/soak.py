@@ -1,0 +1,279 @@
+"""Soak test of SlipperyBiped-v0: many random-residual steps over the whole range of its settings.
+
+Every episode draws its settings: a shipped gait (all of them), the PD or the IO-linearising
+reference, a friction patch layout, mu uniform in [0.01, 2] (drawn by the env), a reset noise up
+to 0.1, and a residual amplitude; each step's action is that amplitude times a uniform draw in
+[-1, 1]^4. Episodes run until they terminate or reach ``--episode-steps``. The report counts:
+
+* uncaught exceptions (any exception out of ``reset`` or ``step``; the soak goes on after one);
+* NaN or infinite values in observations, rewards and info (MCOT+ is NaN by definition when the
+  robot has made no forward progress, and is not counted then);
+* termination reasons, and any that is not one of the documented ones;
+* the largest energy-balance error of one step,
+  ``|dE - (motor_work - friction_work - impact_loss)|``, in J and relative to the energy.
+
+It passes (exit status 0) with zero exceptions, zero non-finite values and every termination named
+(status 1 otherwise). Ctrl-C stops it early and still prints the report of the steps done (status
+130). Not part of CI: 100,000 steps
+take about 2-4 minutes on one free core.
+
+Run: ``python benchmarks/soak.py [--steps 100000] [--seed 0] [--output soak.json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+import traceback
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
+from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.gait import shipped_gaits
+from slippery_biped_env.hybrid import FAULT_REASONS
+
+CONTROLLERS = ("pd", "io")
+#: Friction patch layouts (x_start, x_end, mu), x in m from the first stance foot.
+PATCH_LAYOUTS: dict[str, tuple[tuple[float, float, float], ...]] = {
+    "none": (),
+    "ice_ahead": ((0.3, 0.8, 0.03),),
+    "alternating": ((0.2, 0.5, 0.05), (0.8, 1.2, 1.5), (1.5, 2.5, 0.02)),
+}
+MU_RANGE = (0.01, 2.0)
+NAMED_REASONS = frozenset(FALL_REASONS) | frozenset(FAULT_REASONS)
+
+
+@dataclass
+class Report:
+    """What the soak saw (JSON-ready)."""
+
+    steps: int = 0
+    episodes: int = 0
+    truncated: int = 0  # episodes that reached --episode-steps (the time limit)
+    exceptions: list[dict[str, Any]] = field(default_factory=list)
+    non_finite: Counter = field(default_factory=Counter)  # where -> count
+    terminations: Counter = field(default_factory=Counter)
+    unnamed_terminations: Counter = field(default_factory=Counter)
+    max_energy_error_j: float = 0.0
+    max_energy_error_relative: float = 0.0
+    max_energy_error_at: dict[str, Any] = field(default_factory=dict)
+    wall_s: float = 0.0
+    interrupted: bool = False
+
+    @property
+    def passed(self) -> bool:
+        return not self.exceptions and not self.non_finite and not self.unnamed_terminations
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "passed": self.passed,
+            "steps": self.steps,
+            "episodes": self.episodes,
+            "truncated_episodes": self.truncated,
+            "unfinished_episodes": self.episodes - self.truncated - sum(self.terminations.values()),
+            "uncaught_exceptions": len(self.exceptions),
+            "exceptions": self.exceptions[:20],
+            "non_finite_values": sum(self.non_finite.values()),
+            "non_finite_where": dict(self.non_finite),
+            "terminations": dict(self.terminations.most_common()),
+            "unnamed_terminations": dict(self.unnamed_terminations),
+            "max_energy_error_j": self.max_energy_error_j,
+            "max_energy_error_relative": self.max_energy_error_relative,
+            "max_energy_error_at": self.max_energy_error_at,
+            "wall_s": round(self.wall_s, 1),
+            "steps_per_s": round(self.steps / self.wall_s, 1) if self.wall_s else None,
+            "interrupted": self.interrupted,
+        }
+
+
+def _non_finite(info: dict[str, Any], start_x: float) -> list[str]:
+    """The info keys holding NaN or infinite numbers (MCOT+ without progress excepted)."""
+    bad = []
+    for key, value in info.items():
+        if key == "events":
+            numbers = [event["time"] for event in value]
+        elif isinstance(value, (bool, str)) or value is None:
+            continue
+        else:
+            numbers = np.asarray(value, dtype=float).ravel().tolist()
+        if key == "mcot_plus" and math.isnan(numbers[0]) and info["x_position"] <= start_x:
+            continue
+        if not all(math.isfinite(n) for n in numbers):
+            bad.append(f"info[{key!r}]")
+    return bad
+
+
+class Soak:
+    """Builds each env configuration once and runs episodes on them."""
+
+    def __init__(self, args: argparse.Namespace):
+        self.args = args
+        self.rng = np.random.default_rng(args.seed)
+        self.gaits = shipped_gaits()
+        self.envs: dict[tuple[str, str, str], gym.Env] = {}
+        self.report = Report()
+
+    def env(self, gait: str, controller: str, layout: str) -> gym.Env:
+        key = (gait, controller, layout)
+        if key not in self.envs:
+            self.envs[key] = gym.make(
+                ENV_ID,
+                gait=gait,
+                reference_controller=controller,
+                friction=MU_RANGE,
+                friction_patches=PATCH_LAYOUTS[layout] or None,
+                max_episode_steps=self.args.episode_steps,
+                disable_env_checker=True,
+            )
+        return self.envs[key]
+
+    def episode(self, progress: tqdm) -> None:
+        rng, args, report = self.rng, self.args, self.report
+        config = {
+            "gait": str(rng.choice(self.gaits)),
+            "controller": str(rng.choice(CONTROLLERS)),
+            "layout": str(rng.choice(list(PATCH_LAYOUTS))),
+            "reset_noise_scale": float(rng.uniform(0.0, args.max_noise)),
+            "amplitude": float(rng.uniform(0.0, 1.0)),
+            "seed": int(rng.integers(2**31)),
+        }
+        env = self.env(config["gait"], config["controller"], config["layout"])
+        env.unwrapped.reset_noise_scale = config["reset_noise_scale"]
+        report.episodes += 1
+        step = 0
+        try:
+            observation, info = env.reset(seed=config["seed"])
+            config["mu"] = info["mu"]
+            start_x, energy = info["x_position"], info["energy"]
+            self._check(observation, 0.0, info, start_x, "reset")
+            while report.steps < args.steps:
+                action = config["amplitude"] * rng.uniform(-1.0, 1.0, 4)
+                observation, reward, terminated, truncated, info = env.step(action)
+                step += 1
+                report.steps += 1
+                progress.update()
+                self._check(observation, reward, info, start_x, "step")
+                self._energy(info, energy, {**config, "step": step})
+                energy = info["energy"]
+                if terminated:
+                    reason = info["termination_reason"]
+                    report.terminations[reason] += 1
+                    if reason not in NAMED_REASONS:
+                        report.unnamed_terminations[str(reason)] += 1
+                    return
+                if truncated:
+                    report.truncated += 1
+                    return
+        except KeyboardInterrupt:
+            raise
+        except Exception as error:  # the soak's purpose: count what escapes, then go on
+            report.exceptions.append(
+                {
+                    "type": type(error).__name__,
+                    "message": str(error)[:300],
+                    "config": config,
+                    "step": step,
+                    "where": traceback.format_exc(limit=-3)[-600:],
+                }
+            )
+
+    def _check(self, observation, reward, info, start_x: float, when: str) -> None:
+        report = self.report
+        if not np.all(np.isfinite(observation)):
+            report.non_finite[f"{when}: observation"] += 1
+        if not math.isfinite(reward):
+            report.non_finite[f"{when}: reward"] += 1
+        for where in _non_finite(info, start_x):
+            report.non_finite[f"{when}: {where}"] += 1
+
+    def _energy(self, info: dict[str, Any], energy_before: float, where: dict) -> None:
+        expected = info["motor_work"] - info["friction_work"] - info["impact_loss"]
+        error = abs(info["energy"] - energy_before - expected)
+        if not math.isfinite(error):
+            return  # counted as non-finite already
+        report = self.report
+        relative = error / max(abs(info["energy"]), abs(energy_before), 1.0)
+        report.max_energy_error_relative = max(report.max_energy_error_relative, relative)
+        if error > report.max_energy_error_j:
+            report.max_energy_error_j = error
+            report.max_energy_error_at = {**where, "events": [e["edge"] for e in info["events"]]}
+
+    def run(self) -> Report:
+        start = time.perf_counter()
+        with tqdm(total=self.args.steps, unit="step", desc="soak", smoothing=0.05) as progress:
+            try:
+                while self.report.steps < self.args.steps:
+                    self.episode(progress)
+                    progress.set_postfix(
+                        exceptions=len(self.report.exceptions),
+                        nan=sum(self.report.non_finite.values()),
+                        episodes=self.report.episodes,
+                        refresh=False,
+                    )
+            except KeyboardInterrupt:
+                self.report.interrupted = True
+        self.report.wall_s = time.perf_counter() - start
+        for env in self.envs.values():
+            env.close()
+        return self.report
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
+        f.write(text)
+    os.replace(f.name, path)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=100_000, help="env steps in all")
+    parser.add_argument("--seed", type=int, default=0, help="seed of every random draw")
+    parser.add_argument("--max-noise", type=float, default=0.1, help="largest reset noise, rad")
+    parser.add_argument(
+        "--episode-steps", type=int, default=1000, help="longest episode, env steps (10 s)"
+    )
+    parser.add_argument("--output", type=Path, default=None, help="also write the report (JSON)")
+    args = parser.parse_args()
+    if args.steps < 1 or args.episode_steps < 1:
+        parser.error("--steps and --episode-steps must be at least 1")
+    if not 0.0 <= args.max_noise <= 0.5:
+        parser.error(f"--max-noise must lie in [0, 0.5], not {args.max_noise}")
+
+    report = Soak(args).run()
+    summary = report.as_dict()
+    text = json.dumps(summary, indent=1)
+    print(text)
+    if args.output is not None:
+        _write_atomically(args.output, text + "\n")
+        print(f"saved {args.output}", file=sys.stderr)
+    print(
+        f"{'PASS' if report.passed else 'FAIL'}: {report.steps} steps in {report.episodes}"
+        f" episodes, {len(report.exceptions)} uncaught exceptions,"
+        f" {sum(report.non_finite.values())} non-finite values,"
+        f" {sum(report.unnamed_terminations.values())} unnamed terminations,"
+        f" largest energy-balance error {report.max_energy_error_j:.3g} J"
+        f" ({report.max_energy_error_relative:.3g} relative)"
+        + (" [interrupted]" if report.interrupted else ""),
+        file=sys.stderr,
+    )
+    if report.interrupted:
+        return 130
+    return 0 if report.passed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
