@@ -1,4 +1,4 @@
-"""``SlipperyBiped-v0``: AMBER-3M walking on ground of random friction, HZD reference inside."""
+"""``SlipperyBiped-v0/v1``: AMBER-3M walking on ground of random friction, HZD reference inside."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from slippery_biped_env.control import InputOutputLinearizing, OutputPD
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer
-from slippery_biped_env.envs.task import RewardWeights, WalkingTask
+from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.gait.poincare import StepFailed
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator, PassiveController
@@ -45,7 +45,6 @@ INFO_KEYS = (
     "mcot_plus",
     "termination_reason",
 )
-_REWARD_KEYS = ("reward_progress", "reward_survival", "reward_energy")
 #: The env integrates to 1e-8 per step (the simulator's default is 1e-9), which lets the step
 #: grow to 2.5 ms between events: twice the speed, energy still balanced to ~1e-7 J per period.
 _MAX_SUBSTEP_S, _SUBSTEPS_PER_CALL, _TOLERANCE = 2.5e-3, 4, 1e-8
@@ -100,15 +99,21 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | 15 | friction coefficient mu under the stance foot (``observe_friction``) | 0 | 10 | 1 |
 
     ## Rewards
-    ``reward = reward_progress + reward_survival + reward_energy``, per control period ``dt``:
+    ``reward = reward_progress + reward_survival + reward_energy + reward_speed_tracking``, per
+    control period ``dt``:
 
     - ``reward_progress = progress_reward_weight * dx / (v dt)``, with ``dx`` the hip's forward
       progress and ``v`` the gait's nominal speed: 1 per period when walking at that speed;
     - ``reward_survival = survival_reward_weight`` while not terminated;
     - ``reward_energy = -energy_cost_weight * W+ / (m g v dt)``, ``W+`` the positive motor work of
-      the period: the integrand of MCOT+, the paper's energy measure.
+      the period: the integrand of MCOT+, the paper's energy measure;
+    - ``reward_speed_tracking = speed_tracking_reward_weight * exp(-((v_avg - v) / w)^2)`` while
+      not terminated, ``v_avg`` the hip's mean forward speed over the last second (fewer periods
+      at the start of an episode) and ``w = speed_tracking_width`` (m/s): it peaks at the nominal
+      speed, whereas progress pays more the faster the robot walks. v0 weighs it 0; v1 weighs
+      it 1 and progress 0.
 
-    ``info`` holds the three terms, which sum exactly to the reward.
+    ``info`` holds the four terms, which sum exactly to the reward.
 
     ## Info
     Every ``reset`` and ``step`` returns these keys (step quantities cover the control period
@@ -137,7 +142,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     3000 steps (30 s at the default 10 ms control period, 30 or more walking steps).
 
     ## Arguments
-    ``gym.make("SlipperyBiped-v0", **kwargs)``:
+    ``gym.make("SlipperyBiped-v0", **kwargs)``; ``SlipperyBiped-v1`` differs only in its
+    reward defaults (marked v1):
 
     | Argument | Default | Meaning |
     |----------|---------|---------|
@@ -152,15 +158,20 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``control_period`` | ``0.01`` | s per env step |
     | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
     | ``observe_friction`` | ``False`` | append mu to the observation |
-    | ``progress_reward_weight`` | ``1.0`` | weight of ``reward_progress`` |
+    | ``progress_reward_weight`` | ``1.0`` (v1: ``0.0``) | weight of ``reward_progress`` |
     | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
     | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
+    | ``speed_tracking_reward_weight`` | ``0.0`` (v1: ``1.0``) | its ``reward_speed_tracking`` |
+    | ``speed_tracking_width`` | ``0.1`` | m/s, width ``w`` of the speed-tracking bell |
     | ``render_mode`` | ``None`` | ``"human"`` or ``"rgb_array"`` (MuJoCo) |
     | ``width``, ``height`` | ``480, 360`` | rendered image size, pixels |
     | ``physics`` | ``"hybrid"`` | the exact hybrid simulator (the MuJoCo backend comes later) |
 
     ## Version History
-    - v0: first version.
+    - v1: the reward tracks the gait's nominal speed (``reward_speed_tracking``, weight 1)
+      instead of paying for progress (weight 0), so walking faster than the gait no longer pays;
+      the dynamics, observations and the other terms are those of v0.
+    - v0: first version (``reward_speed_tracking`` is reported, weighted 0).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 100}  # noqa: RUF012
@@ -181,6 +192,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         progress_reward_weight: float = 1.0,
         survival_reward_weight: float = 1.0,
         energy_cost_weight: float = 1.0,
+        speed_tracking_reward_weight: float = 0.0,
+        speed_tracking_width: float = 0.1,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -248,9 +261,14 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._task = WalkingTask(
             nominal_speed_mps=self.gait.speed_mps,
             weights=RewardWeights(
-                progress_reward_weight, survival_reward_weight, energy_cost_weight
+                progress_reward_weight,
+                survival_reward_weight,
+                energy_cost_weight,
+                speed_tracking_reward_weight,
+                speed_tracking_width_mps=speed_tracking_width,
             ),
         )
+        self._speed_window = SpeedWindow(self.control_period)
         self._torque_limit = float(np.max(np.abs(biped.torque_limits)))
         self._mass_kg, self._gravity = biped.tree.total_mass, -biped.tree.gravity[1]
         self._weight_n = self._mass_kg * self._gravity
@@ -294,10 +312,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         features = self._physics.features()
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0
+        self._speed_window.clear()
         observation = self._observation(features)
         info = self._info(features, None, events=list(sim.events), reason=None)
         info["impact_loss"] = sim.totals["impact_loss"]  # the touchdown the episode starts with
-        info.update(dict.fromkeys(_REWARD_KEYS, 0.0))
+        info.update(dict.fromkeys(REWARD_KEYS, 0.0))
         return observation, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -321,11 +340,14 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             else self._task.fall(self._physics, features)
         )
         terms = self._task.reward_terms(
-            progress, result.positive_work, self.control_period, self._weight_n
+            progress,
+            result.positive_work,
+            self.control_period,
+            self._weight_n,
+            average_speed_mps=self._speed_window.push(progress),
+            terminated=reason is not None,
         )
-        if reason is not None:
-            terms["reward_survival"] = 0.0
-        reward = terms["reward_progress"] + terms["reward_survival"] + terms["reward_energy"]
+        reward = sum(terms[key] for key in REWARD_KEYS)
         info = self._info(features, result, events=result.events, reason=reason)
         info.update(terms)
         if self.render_mode == "human":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -10,10 +12,15 @@ import numpy as np
 from slippery_biped_env.control.virtual_constraints import phase_fraction
 from slippery_biped_env.envs.physics import Features, WalkerPhysics
 
-__all__ = ["FALL_REASONS", "RewardWeights", "WalkingTask"]
+__all__ = ["FALL_REASONS", "REWARD_KEYS", "RewardWeights", "SpeedWindow", "WalkingTask"]
 
 #: Why a walking episode ends as a fall (physics faults add their own reasons).
 FALL_REASONS = ("hip_too_low", "torso_pitch", "knee_on_ground", "torso_on_ground", "joint_limit")
+#: The reward terms, as ``info`` keys; they sum exactly to the reward (in this order).
+REWARD_KEYS = ("reward_progress", "reward_survival", "reward_energy", "reward_speed_tracking")
+#: Seconds of hip progress that the speed-tracking term averages: about two walking steps at the
+#: library's speeds, so the term sees the gait's mean speed, not its oscillation within a step.
+SPEED_WINDOW_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -23,6 +30,40 @@ class RewardWeights:
     progress: float = 1.0
     survival: float = 1.0
     energy: float = 1.0
+    speed_tracking: float = 0.0
+    #: m/s: how far the averaged speed may stray from the nominal one before the speed-tracking
+    #: term falls to 1/e of its peak.
+    speed_tracking_width_mps: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("progress", "survival", "energy", "speed_tracking"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise ValueError(f"the {name} reward weight must be finite, not {value!r}")
+        width = self.speed_tracking_width_mps
+        if not (math.isfinite(width) and width > 0):
+            raise ValueError(f"speed_tracking_width must be a positive number, not {width!r}")
+
+
+class SpeedWindow:
+    """The hip's mean forward speed over the last ``window_s`` seconds of control periods.
+
+    The speed-tracking reward reads this average rather than the instantaneous speed, which swings
+    by tens of percent within every walking step. Until the window has filled (the first second
+    of an episode) it averages the periods there are.
+    """
+
+    def __init__(self, period_s: float, window_s: float = SPEED_WINDOW_S):
+        self.period_s = float(period_s)
+        self._progress_m: deque[float] = deque(maxlen=max(1, round(window_s / period_s)))
+
+    def clear(self) -> None:
+        self._progress_m.clear()
+
+    def push(self, progress_m: float) -> float:
+        """Adds one period's progress (m); returns the mean speed over the window (m/s)."""
+        self._progress_m.append(float(progress_m))
+        return sum(self._progress_m) / (len(self._progress_m) * self.period_s)
 
 
 @dataclass(frozen=True)
@@ -34,7 +75,10 @@ class WalkingTask:
 
     * ``reward_progress = w_progress * dx / (v_nominal dt)``: 1 per period at the nominal speed;
     * ``reward_survival = w_survival`` while not terminated;
-    * ``reward_energy = -w_energy * W+ / (m g v_nominal dt)``: the MCOT+ integrand.
+    * ``reward_energy = -w_energy * W+ / (m g v_nominal dt)``: the MCOT+ integrand;
+    * ``reward_speed_tracking = w_speed * exp(-((v_avg - v_nominal) / width)^2)`` while not
+      terminated, ``v_avg`` the hip's mean speed over the last second (:class:`SpeedWindow`): it
+      peaks at the nominal speed, so walking faster than the gait is not paid for.
     """
 
     nominal_speed_mps: float
@@ -62,13 +106,28 @@ class WalkingTask:
         return phase_fraction(features.phase_position, *physics.gait_phase_range)
 
     def reward_terms(
-        self, progress_m: float, positive_work_j: float, dt: float, weight_n: float
+        self,
+        progress_m: float,
+        positive_work_j: float,
+        dt: float,
+        weight_n: float,
+        *,
+        average_speed_mps: float,
+        terminated: bool,
     ) -> dict[str, float]:
+        """The named terms of one period's reward (keys :data:`REWARD_KEYS`); the reward is
+        their sum. A terminated period earns neither survival nor speed tracking."""
+        weights = self.weights
         distance = self.nominal_speed_mps * dt
+        speed_error = (
+            average_speed_mps - self.nominal_speed_mps
+        ) / weights.speed_tracking_width_mps
+        alive = 0.0 if terminated else 1.0
         return {
-            "reward_progress": self.weights.progress * progress_m / distance,
-            "reward_survival": self.weights.survival,
-            "reward_energy": -self.weights.energy * positive_work_j / (weight_n * distance),
+            "reward_progress": weights.progress * progress_m / distance,
+            "reward_survival": weights.survival * alive,
+            "reward_energy": -weights.energy * positive_work_j / (weight_n * distance),
+            "reward_speed_tracking": weights.speed_tracking * alive * math.exp(-(speed_error**2)),
         }
 
     def fall(self, physics: WalkerPhysics, features: Features) -> str | None:

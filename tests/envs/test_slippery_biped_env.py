@@ -11,10 +11,8 @@ from gymnasium.utils.env_checker import check_env
 
 import slippery_biped_env  # noqa: F401  (registers the env)
 from slippery_biped_env.envs.slippery_biped import INFO_KEYS
-from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.envs.task import FALL_REASONS, REWARD_KEYS
 from slippery_biped_env.hybrid import FAULT_REASONS
-
-REWARD_KEYS = ("reward_progress", "reward_survival", "reward_energy")
 
 
 @pytest.fixture(scope="module")
