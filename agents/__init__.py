@@ -1,3 +1,13 @@
-"""Agents for SlipperyBiped-v0: the reference HZD policy and residual-RL agents on top of it."""
+"""Agents for SlipperyBiped: the reference HZD policy, residual-RL agents on top of it, and plain
+RL from scratch as the baseline.
 
-__all__: list[str] = []
+Every agent has SB3's ``predict(obs, state=None, episode_start=None, deterministic=True)``, so
+evaluation treats them alike: :class:`ReferencePolicy` (the zero residual) and the trained agents
+that ship with the package (:func:`shipped_agents`, read without unpickling). ``train.py`` trains
+them; :mod:`agents.builders` holds every default.
+"""
+
+from agents.checkpoints import ShippedAgent, shipped_agents
+from agents.reference import ReferencePolicy
+
+__all__ = ["ReferencePolicy", "ShippedAgent", "shipped_agents"]

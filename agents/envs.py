@@ -1,0 +1,117 @@
+"""Training environments: the env with an episode summary, vectorised and observation-normalised.
+
+Everything here goes through ``gym.make`` and the env's documented ``info`` keys, so it keeps
+working whatever physics runs underneath.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import signal
+from collections.abc import Callable, Mapping
+from typing import Any, Literal
+
+import gymnasium as gym
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.envs.task import FALL_REASONS
+
+__all__ = ["SUMMARY_KEY", "EpisodeSummary", "episode_outcome", "make_vec_env"]
+
+#: The ``info`` key under which :class:`EpisodeSummary` reports a finished episode.
+SUMMARY_KEY = "episode_summary"
+
+
+def episode_outcome(termination_reason: str | None) -> str:
+    """``"fall"`` (a reason in :data:`FALL_REASONS`), ``"fault"`` (any other reason: a physics
+    fault, whatever its name) or ``"time_limit"`` (no reason: the episode was truncated)."""
+    if termination_reason is None:
+        return "time_limit"
+    return "fall" if termination_reason in FALL_REASONS else "fault"
+
+
+class EpisodeSummary(gym.Wrapper):
+    """Adds ``info["episode_summary"]`` to an episode's last step: how it walked, in SI units.
+
+    Keys: ``termination_reason`` (None at the time limit), ``outcome`` (see
+    :func:`episode_outcome`), ``walking`` (survived with a mean speed of at least half the gait's
+    nominal speed), ``duration_s``, ``distance_m`` (hip, from the reset), ``speed_mps``,
+    ``mcot_plus`` (the whole episode; NaN without forward progress), ``steps_walked``,
+    ``slip_per_step_m`` (NaN before the first step) and ``mu`` (under the first stance foot).
+    """
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self._period_s = float(env.unwrapped.control_period)
+        self._nominal_speed_mps = float(env.unwrapped.gait.speed_mps)
+        self._start_x_m, self._start_mu, self._steps = 0.0, math.nan, 0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        observation, info = self.env.reset(**kwargs)
+        self._start_x_m, self._start_mu, self._steps = info["x_position"], info["mu"], 0
+        return observation, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        self._steps += 1
+        if terminated or truncated:
+            info = {**info, SUMMARY_KEY: self._summary(info, terminated)}
+        return observation, reward, terminated, truncated, info
+
+    def _summary(self, info: dict[str, Any], terminated: bool) -> dict[str, Any]:
+        reason = info["termination_reason"] if terminated else None
+        duration_s = self._steps * self._period_s
+        distance_m = float(info["x_position"]) - self._start_x_m
+        speed_mps = distance_m / duration_s
+        steps = int(info["steps_walked"])
+        return {
+            "termination_reason": reason,
+            "outcome": episode_outcome(reason),
+            "walking": not terminated and speed_mps >= 0.5 * self._nominal_speed_mps,
+            "duration_s": duration_s,
+            "distance_m": distance_m,
+            "speed_mps": speed_mps,
+            "mcot_plus": float(info["mcot_plus"]) if distance_m > 0 else math.nan,
+            "steps_walked": steps,
+            "slip_per_step_m": float(info["slip_distance"]) / steps if steps else math.nan,
+            "mu": self._start_mu,
+        }
+
+
+def _env_factory(env_id: str, env_kwargs: Mapping[str, Any]) -> Callable[[], gym.Env]:
+    def make() -> gym.Env:
+        # Ctrl-C reaches every process of the terminal's group; only the trainer may act on it
+        # (it checkpoints first), so worker processes ignore it.
+        if multiprocessing.parent_process() is not None:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return Monitor(EpisodeSummary(gym.make(env_id, **env_kwargs)))
+
+    return make
+
+
+def make_vec_env(
+    env_id: str,
+    env_kwargs: Mapping[str, Any],
+    n_envs: int,
+    *,
+    vec_env: Literal["dummy", "subproc"] = "dummy",
+    normalize_reward: bool = False,
+    gamma: float = 0.99,
+    clip_obs: float = 10.0,
+) -> VecNormalize:
+    """``n_envs`` copies of ``gym.make(env_id, **env_kwargs)``, each with an
+    :class:`EpisodeSummary` and SB3's ``Monitor``, stepped in this process (``"dummy"``) or in
+    worker processes (``"subproc"``), under a ``VecNormalize`` that normalises observations (and
+    rewards, if asked, by the running std of the ``gamma``-discounted return)."""
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be at least 1, not {n_envs}")
+    if vec_env not in ("dummy", "subproc"):
+        raise ValueError(f"vec_env must be 'dummy' or 'subproc', not {vec_env!r}")
+    factories = [_env_factory(env_id, env_kwargs) for _ in range(n_envs)]
+    envs: VecEnv = DummyVecEnv(factories) if vec_env == "dummy" else SubprocVecEnv(factories)
+    return VecNormalize(
+        envs, norm_obs=True, norm_reward=normalize_reward, clip_obs=clip_obs, gamma=gamma
+    )

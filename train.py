@@ -1,0 +1,297 @@
+"""Train an agent on SlipperyBiped: residual PPO or SAC over the HZD reference, or plain RL.
+
+    python train.py                                        # residual PPO, 1M steps, seed 0
+    python train.py --algorithm sac                        # residual SAC, 300k steps
+    python train.py --action-mode torque                   # plain PPO on the motors
+    python train.py --run-dir runs/mine --resume           # go on from the last checkpoint
+    tensorboard --logdir runs
+
+The run directory holds ``config.json`` (the resolved configuration and the commands that ran),
+``tb/`` (TensorBoard: SB3's losses plus fall rate, MCOT+, speed, slip per step and termination
+reasons), ``checkpoints/step_<N>/`` (every ``--checkpoint-every`` steps and on SIGINT/SIGTERM,
+which end the run after the current rollout) and, when training completes, ``policy/``: the
+policy as safetensors + JSON with its card, loadable without unpickling
+(``agents.checkpoints.load_policy``). ``--export-shipped`` also writes it to
+``agents/shipped/<agent>/``. Every agent's defaults live in ``agents.builders.AGENTS``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shlex
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import stable_baselines3
+import torch
+import tyro
+from stable_baselines3.common.callbacks import CallbackList
+
+import slippery_biped_env
+from agents.builders import AGENTS, agent_name, build_model, hyperparameters, steps_per_rollout
+from agents.callbacks import WalkingMetricsCallback
+from agents.cards import write_card
+from agents.checkpoints import SHIPPED_DIR, export_policy
+from agents.envs import make_vec_env
+from agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
+from slippery_biped_env.envs import LATEST_ENV_ID
+
+
+@dataclass
+class Args:
+    algorithm: Literal["ppo", "sac"] = "ppo"
+    """learning algorithm (stable-baselines3)"""
+    action_mode: Literal["residual", "torque"] = "residual"
+    """'residual': a torque added to the HZD reference controller; 'torque': the motors alone"""
+    gait: str = "slippery-0.30"
+    """the reference gait: a shipped gait's name or a gait file"""
+    friction: tuple[float, float] = (0.05, 1.0)
+    """range of the friction coefficient mu, drawn uniformly per episode (low high)"""
+    total_timesteps: int | None = None
+    """env steps in all, resumed ones included (default: the agent's budget, 1M PPO, 300k SAC)"""
+    n_envs: int | None = None
+    """envs stepped together (default: 4 for PPO, 1 for SAC)"""
+    seed: int = 0
+    """seed of the model and of the envs' episodes"""
+    run_dir: Path | None = None
+    """run directory (default: runs/<agent>-seed<seed>-<date>-<time>)"""
+    resume: bool = False
+    """continue --run-dir from its last checkpoint with its saved config (may raise the total)"""
+    checkpoint_every: int = 50_000
+    """env steps between checkpoints (taken at the next rollout start)"""
+    env_id: str = LATEST_ENV_ID
+    """registered environment id"""
+    env_kwargs: str = "{}"
+    """further gym.make kwargs as JSON, e.g. '{"energy_cost_weight": 2.0}'"""
+    hyperparameters: str = "{}"
+    """overrides of the agent's SB3 hyperparameters as JSON, e.g. '{"learning_rate": 1e-4}'"""
+    normalize_reward: bool | None = None
+    """normalise rewards too, not only observations (default: yes for PPO, no for SAC)"""
+    vec_env: Literal["dummy", "subproc"] = "dummy"
+    """step the envs in this process or in one worker process each"""
+    export_shipped: bool = False
+    """also export the final policy into agents/shipped/<agent>/ (package data)"""
+    progress_bar: bool = True
+    """show a progress bar"""
+    device: str = "cpu"
+    """torch device"""
+    torch_threads: int = 1
+    """torch's CPU threads: these small networks gain nothing from more, and on a busy CPU extra
+    threads wait for each other (SAC ran 10x slower with 2 threads on 2 shared cores)"""
+
+
+def resolve(args: Args) -> dict[str, Any]:
+    """The run's full configuration from the arguments, checked before any work starts."""
+    name = agent_name(args.algorithm, args.action_mode)
+    recipe = AGENTS[name]
+    extra = _json_object(args.env_kwargs, "--env-kwargs")
+    for own in ("friction", "gait", "action_mode"):
+        if own in extra:
+            raise ValueError(f"--env-kwargs must not set {own!r}: use --{own.replace('_', '-')}")
+    low, high = args.friction
+    if not 0 < low <= high:
+        raise ValueError(f"--friction needs 0 < low <= high, not {args.friction}")
+    resolved = hyperparameters(name, _json_object(args.hyperparameters, "--hyperparameters"))
+    n_envs = recipe.n_envs if args.n_envs is None else args.n_envs
+    if n_envs < 1:
+        raise ValueError(f"--n-envs must be at least 1, not {n_envs}")
+    total = recipe.total_timesteps if args.total_timesteps is None else args.total_timesteps
+    rollout = steps_per_rollout(name, resolved, n_envs)
+    _check_total(total, rollout)
+    if args.checkpoint_every < 1:
+        raise ValueError(f"--checkpoint-every must be at least 1, not {args.checkpoint_every}")
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return {
+        "agent": name,
+        "description": recipe.description,
+        "algorithm": args.algorithm,
+        "env_id": args.env_id,
+        "env_kwargs": {
+            "friction": [low, high],
+            "gait": args.gait,
+            "action_mode": args.action_mode,
+            **extra,
+        },
+        "total_timesteps": total,
+        "n_envs": n_envs,
+        "steps_per_rollout": rollout,
+        "seed": args.seed,
+        "hyperparameters": resolved,
+        "normalize_reward": recipe.normalize_reward
+        if args.normalize_reward is None
+        else args.normalize_reward,
+        "vec_env": args.vec_env,
+        "checkpoint_every": args.checkpoint_every,
+        "device": args.device,
+        "run_dir": str(args.run_dir or Path("runs") / f"{name}-seed{args.seed}-{stamp}"),
+        "commands": [],
+        "versions": {
+            "slippery_biped_env": slippery_biped_env.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            "python": platform.python_version(),
+        },
+        "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()},
+    }
+
+
+def _json_object(text: str, flag: str) -> dict[str, Any]:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{flag} must be a JSON object: {error}") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{flag} must be a JSON object, not {text!r}")
+    return value
+
+
+def _check_total(total: int, rollout: int) -> None:
+    """Training stops at rollout boundaries, so the total must be a whole number of rollouts."""
+    if total < 1 or total % rollout:
+        below, above = total // rollout * rollout, (total // rollout + 1) * rollout
+        raise ValueError(
+            f"--total-timesteps must be a positive multiple of the {rollout} steps of a rollout "
+            f"(n_envs x steps per env), not {total}: e.g. {max(below, rollout)} or {above}"
+        )
+
+
+def configure(args: Args) -> tuple[dict[str, Any], Path | None]:
+    """(the run's configuration, the checkpoint to resume from or None); a ValueError names
+    what is wrong with the arguments."""
+    if args.torch_threads < 1:
+        raise ValueError(f"--torch-threads must be at least 1, not {args.torch_threads}")
+    if not args.resume:
+        config = resolve(args)
+        if (Path(config["run_dir"]) / "config.json").exists():
+            raise ValueError(
+                f"{config['run_dir']} holds a run already: --resume it or pick another"
+            )
+        return config, None
+    if args.run_dir is None or not (args.run_dir / "config.json").is_file():
+        raise ValueError(f"--resume needs a --run-dir with a config.json, not {args.run_dir}")
+    config = json.loads((args.run_dir / "config.json").read_text())
+    config["run_dir"] = str(args.run_dir)
+    if args.total_timesteps is not None:
+        _check_total(args.total_timesteps, config["steps_per_rollout"])
+        config["total_timesteps"] = args.total_timesteps
+    checkpoint = RunCheckpoints(args.run_dir / "checkpoints").latest()
+    if checkpoint is None:
+        raise ValueError(f"{args.run_dir} has no checkpoint to resume from")
+    done = RunCheckpoints.state(checkpoint)["num_timesteps"]
+    if done > config["total_timesteps"]:
+        raise ValueError(f"the run is at {done} steps already, beyond {config['total_timesteps']}")
+    return config, checkpoint
+
+
+def main(args: Args) -> int:
+    try:
+        config, checkpoint = configure(args)
+    except ValueError as error:  # bad arguments: say which, before any work, without a traceback
+        raise SystemExit(f"train.py: {error}") from None
+    torch.set_num_threads(args.torch_threads)
+    run_dir = Path(config["run_dir"])
+    config["commands"].append(shlex.join(["python", "train.py", *sys.argv[1:]]))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+    total = config["total_timesteps"]
+    print(f"{config['agent']} on {config['env_id']}, {total:,} steps, in {run_dir}")
+
+    # Envs and model: fresh, or exactly as the last checkpoint left them.
+    venv = make_vec_env(
+        config["env_id"],
+        config["env_kwargs"],
+        config["n_envs"],
+        vec_env=config["vec_env"],
+        normalize_reward=config["normalize_reward"],
+        gamma=config["hyperparameters"]["gamma"],
+    )
+    checkpoints = RunCheckpoints(run_dir / "checkpoints")
+    tensorboard = run_dir / "tb"
+    if checkpoint is None:
+        model = build_model(
+            config["agent"],
+            venv,
+            seed=config["seed"],
+            overrides=config["hyperparameters"],
+            tensorboard_log=tensorboard,
+            device=config["device"],
+        )
+        wall_before_s = 0.0
+    else:
+        model = RunCheckpoints.load(
+            checkpoint,
+            config["algorithm"],
+            venv.venv,
+            device=config["device"],
+            tensorboard_log=str(tensorboard),
+        )
+        model.set_random_seed(config["seed"] + model.num_timesteps)  # new episodes, not repeats
+        wall_before_s = RunCheckpoints.state(checkpoint)["wall_time_s"]
+        print(f"resuming from {checkpoint} at {model.num_timesteps:,} steps")
+
+    # Train, checkpointing at rollout starts; a signal ends the run at the next one.
+    started = time.monotonic()
+
+    def state() -> dict[str, Any]:
+        wall_time_s = wall_before_s + time.monotonic() - started
+        return {"wall_time_s": wall_time_s, "commands": config["commands"]}
+
+    stop = GracefulStop().install()
+    saver = CheckpointCallback(
+        checkpoints, config["checkpoint_every"], stop, state, last_saved_steps=model.num_timesteps
+    )
+    model.learn(
+        total_timesteps=total - model.num_timesteps,
+        callback=CallbackList([WalkingMetricsCallback(), saver]),
+        reset_num_timesteps=checkpoint is None,
+        tb_log_name="train",
+        progress_bar=args.progress_bar,
+    )
+    stop.restore()
+    if saver.stopped:
+        print(f"stopped by signal {stop.requested} at {saver.last_saved_steps:,} steps; go on with")
+        print(f"  python train.py --run-dir {shlex.quote(str(run_dir))} --resume")
+        venv.close()
+        return 128 + int(stop.requested or 0)
+
+    # Done: a last checkpoint (to train on later), then the policy without pickles, with its card.
+    if saver.last_saved_steps != model.num_timesteps:
+        saver.save()
+    training = {
+        "description": config["description"],
+        "commands": config["commands"],
+        "num_timesteps": model.num_timesteps,
+        "seed": config["seed"],
+        "wall_time_s": state()["wall_time_s"],
+        "n_envs": config["n_envs"],
+        "hyperparameters": config["hyperparameters"],
+        "normalize_reward": config["normalize_reward"],
+        "versions": config["versions"],
+        "machine": config["machine"],
+    }
+    targets = [run_dir / "policy"] + (
+        [SHIPPED_DIR / config["agent"]] if args.export_shipped else []
+    )
+    for target in targets:
+        export_policy(
+            model,
+            target,
+            name=config["agent"],
+            env_id=config["env_id"],
+            env_kwargs=config["env_kwargs"],
+            training=training,
+            vec_normalize=model.get_vec_normalize_env(),
+        )
+        write_card(target)
+        print(f"exported {target}")
+    venv.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(tyro.cli(Args, description=__doc__)))
