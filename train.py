@@ -154,9 +154,10 @@ def _check_total(total: int, rollout: int) -> None:
     """Training stops at rollout boundaries, so the total must be a whole number of rollouts."""
     if total < 1 or total % rollout:
         below, above = total // rollout * rollout, (total // rollout + 1) * rollout
+        example = f"{below} or {above}" if below > 0 else f"{rollout}"
         raise ValueError(
             f"--total-timesteps must be a positive multiple of the {rollout} steps of a rollout "
-            f"(n_envs x steps per env), not {total}: e.g. {max(below, rollout)} or {above}"
+            f"(n_envs x steps per env), not {total}: e.g. {example}"
         )
 
 

@@ -242,15 +242,15 @@ def build_model(
 
 
 def _start_near_zero(model: BaseAlgorithm, gain: float, log_std_init: float | None) -> None:
-    """Re-initialise the actor mean's last layer (orthogonal, ``gain``, zero bias) and, for SAC
-    without gSDE, its state-dependent log std layer to ``log_std_init`` (a constant to start)."""
+    """Re-initialise the actor mean's last layer (orthogonal with ``gain``, zeros for 0; zero
+    bias) and, for SAC without gSDE, its state-dependent log std layer likewise but with the
+    bias ``log_std_init``: a constant log std to start."""
     policy: Any = model.policy
+    mean: torch.nn.Linear
+    log_std: torch.nn.Linear | None
     if isinstance(model, SAC):
-        mean = (
-            policy.actor.mu[0]
-            if isinstance(policy.actor.mu, torch.nn.Sequential)
-            else policy.actor.mu
-        )
+        mu: Any = policy.actor.mu  # with gSDE: Sequential(Linear, Hardtanh)
+        mean = mu[0] if isinstance(mu, torch.nn.Sequential) else mu  # type: ignore[assignment]
         log_std = None if model.use_sde else policy.actor.log_std
     else:
         mean, log_std = policy.action_net, None

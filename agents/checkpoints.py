@@ -99,7 +99,8 @@ def export_policy(
         if isinstance(module, torch.nn.Linear):
             tensors[f"actor.{index}.weight"] = module.weight.detach().cpu().contiguous().clone()
             tensors[f"actor.{index}.bias"] = module.bias.detach().cpu().contiguous().clone()
-    space = model.action_space
+    space: Any = model.action_space
+    observations: Any = model.observation_space
     config = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -107,7 +108,7 @@ def export_policy(
         "algorithm": "sac" if isinstance(model, SAC) else "ppo",
         "env_id": env_id,
         "env_kwargs": _plain(env_kwargs),
-        "observation_space": {"shape": list(model.observation_space.shape)},
+        "observation_space": {"shape": list(observations.shape)},
         "action_space": {
             "shape": list(space.shape),
             "low": space.low.tolist(),
@@ -211,6 +212,11 @@ class ExportedPolicy(torch.nn.Module):
     ``forward`` takes float64 observations ``(n, obs_dim)``; :meth:`predict` has SB3's
     interface. ``config`` is the folder's JSON config.
     """
+
+    action_low: torch.Tensor
+    action_high: torch.Tensor
+    obs_mean: torch.Tensor
+    obs_var: torch.Tensor
 
     def __init__(self, config: Mapping[str, Any], tensors: Mapping[str, torch.Tensor]):
         super().__init__()
@@ -362,7 +368,7 @@ class SB3Agent:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         if self.vec_normalize is not None:
-            observation = self.vec_normalize.normalize_obs(
+            observation = self.vec_normalize.normalize_obs(  # type: ignore[assignment]
                 np.asarray(observation, dtype=np.float64)
             )
         return self.model.predict(observation, state, episode_start, deterministic)

@@ -7,7 +7,6 @@ working whatever physics runs underneath.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import signal
 from collections.abc import Callable, Mapping
 from typing import Any, Literal
@@ -45,8 +44,9 @@ class EpisodeSummary(gym.Wrapper):
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
-        self._period_s = float(env.unwrapped.control_period)
-        self._nominal_speed_mps = float(env.unwrapped.gait.speed_mps)
+        walker: Any = env.unwrapped
+        self._period_s = float(walker.control_period)
+        self._nominal_speed_mps = float(walker.gait.speed_mps)
         self._start_x_m, self._start_mu, self._steps = 0.0, math.nan, 0
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
@@ -81,11 +81,13 @@ class EpisodeSummary(gym.Wrapper):
         }
 
 
-def _env_factory(env_id: str, env_kwargs: Mapping[str, Any]) -> Callable[[], gym.Env]:
+def _env_factory(
+    env_id: str, env_kwargs: Mapping[str, Any], in_worker: bool
+) -> Callable[[], gym.Env]:
     def make() -> gym.Env:
         # Ctrl-C reaches every process of the terminal's group; only the trainer may act on it
         # (it checkpoints first), so worker processes ignore it.
-        if multiprocessing.parent_process() is not None:
+        if in_worker:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         return Monitor(EpisodeSummary(gym.make(env_id, **env_kwargs)))
 
@@ -110,7 +112,7 @@ def make_vec_env(
         raise ValueError(f"n_envs must be at least 1, not {n_envs}")
     if vec_env not in ("dummy", "subproc"):
         raise ValueError(f"vec_env must be 'dummy' or 'subproc', not {vec_env!r}")
-    factories = [_env_factory(env_id, env_kwargs) for _ in range(n_envs)]
+    factories = [_env_factory(env_id, env_kwargs, vec_env == "subproc") for _ in range(n_envs)]
     envs: VecEnv = DummyVecEnv(factories) if vec_env == "dummy" else SubprocVecEnv(factories)
     return VecNormalize(
         envs, norm_obs=True, norm_reward=normalize_reward, clip_obs=clip_obs, gamma=gamma

@@ -93,7 +93,7 @@ class RunCheckpoints:
             if statistics is not None:
                 statistics.save(str(staging / STATISTICS_FILE))
             off_policy = isinstance(model, OffPolicyAlgorithm)
-            if off_policy:
+            if isinstance(model, OffPolicyAlgorithm):
                 model.save_replay_buffer(staging / BUFFER_FILE)
             state = {**state, "num_timesteps": model.num_timesteps}
             (staging / STATE_FILE).write_text(json.dumps(state, indent=2) + "\n")

@@ -2,11 +2,11 @@
 
 Layout, dependencies pointing one way: ``model`` (MJCF robots) -> ``dynamics`` (symbolic rigid-body
 model, compiled evaluation) -> ``hybrid`` (stick/slip simulator) -> ``control`` (HZD controllers)
--> ``gait`` (optimiser, library, stability) -> ``envs`` (``SlipperyBiped-v0``, registered on
-import).
+-> ``gait`` (optimiser, library, stability) -> ``envs`` (``SlipperyBiped-v0`` and ``-v1``,
+registered on import).
 """
 
-from slippery_biped_env import envs as _envs  # noqa: F401  (registers SlipperyBiped-v0)
+from slippery_biped_env import envs as _envs  # noqa: F401  (registers the envs)
 
 __version__ = "0.1.0"
 __all__ = ["__version__"]

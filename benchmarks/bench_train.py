@@ -1,0 +1,68 @@
+"""SB3 PPO training throughput (env steps per second) on SlipperyBiped against Walker2d-v5.
+
+Both run residual PPO's settings from ``agents.builders`` (n_envs, network, n_steps, batch size,
+epochs), the same wrappers (SB3's Monitor, a DummyVecEnv, VecNormalize on observations) and one
+torch thread, in this process. Their rollouts alternate (one of each, then again), so a machine
+that other jobs share slows both alike. Each rollout is collected and learned from, as in
+training; the first of each is a warm-up and not timed. SlipperyBiped runs as ``train.py`` trains
+it (the newest version, residual mode, friction drawn from [0.05, 1]). The ratio at 1 means the
+env costs PPO no more than Walker2d does; the target is at least 0.8.
+
+Run: ``python benchmarks/bench_train.py [--rollouts 3] [--n-envs 4]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
+
+import slippery_biped_env  # noqa: F401  (registers the envs)
+from agents.builders import AGENTS, build_model
+from slippery_biped_env.envs import LATEST_ENV_ID
+
+AGENT = "residual-ppo"
+ENVS = {
+    LATEST_ENV_ID: {"friction": (0.05, 1.0), "action_mode": "residual"},
+    "Walker2d-v5": {},
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rollouts", type=int, default=3, help="timed rollouts per env")
+    parser.add_argument("--n-envs", type=int, default=AGENTS[AGENT].n_envs, help="envs per PPO")
+    parser.add_argument("--n-steps", type=int, default=None, help="steps per env per rollout")
+    args = parser.parse_args()
+    if args.rollouts < 1 or args.n_envs < 1:
+        parser.error("--rollouts and --n-envs must be at least 1")
+    torch.set_num_threads(1)
+    n_steps = args.n_steps or AGENTS[AGENT].hyperparameters["n_steps"]
+    rollout = n_steps * args.n_envs
+    models = {}
+    for env_id, kwargs in ENVS.items():
+        venv = VecNormalize(
+            make_vec_env(env_id, n_envs=args.n_envs, seed=0, env_kwargs=kwargs), norm_reward=False
+        )
+        model = build_model(AGENT, venv, seed=0, overrides={"n_steps": n_steps})
+        model.learn(rollout)  # warm-up: first resets, compilation caches, allocation
+        models[env_id] = model
+    elapsed = dict.fromkeys(ENVS, 0.0)
+    for _ in range(args.rollouts):
+        for env_id, model in models.items():
+            start = time.perf_counter()
+            model.learn(rollout, reset_num_timesteps=False)
+            elapsed[env_id] += time.perf_counter() - start
+    rates = {env_id: args.rollouts * rollout / seconds for env_id, seconds in elapsed.items()}
+    print(f"SB3 PPO, {args.n_envs} envs x {n_steps} steps per rollout, {args.rollouts} rollouts:")
+    for env_id, rate in rates.items():
+        print(f"  {env_id:18s} {rate:7.0f} env steps/s")
+    biped, walker = rates[LATEST_ENV_ID], rates["Walker2d-v5"]
+    print(f"ratio {LATEST_ENV_ID} / Walker2d-v5: {biped / walker:.2f} (target >= 0.8)")
+
+
+if __name__ == "__main__":
+    main()

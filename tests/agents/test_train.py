@@ -1,0 +1,189 @@
+"""train.py as a user runs it: tiny budgets in a subprocess, SIGTERM, resume, bad arguments."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import train
+from agents.checkpoints import load_policy
+from agents.envs import make_vec_env
+from agents.resume import RunCheckpoints
+
+REPO = Path(__file__).resolve().parents[2]
+#: Rollouts of 2 envs x 128 steps (PPO), a short warm-up and burn-in (SAC).
+TINY = {
+    "ppo": ["--n-envs", "2", "--hyperparameters", json.dumps(
+        {"n_steps": 128, "batch_size": 128, "n_epochs": 2}
+    )],
+    "sac": ["--hyperparameters", json.dumps(
+        {"learning_starts": 100, "critic_burn_in_steps": 50, "buffer_size": 2000}
+    )],
+}  # fmt: skip
+
+
+def _command(run: Path, *extra: str) -> list[str]:
+    return [sys.executable, "train.py", "--no-progress-bar", "--run-dir", str(run), *extra]
+
+
+def _train(run: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        _command(run, *extra), cwd=REPO, capture_output=True, text=True, timeout=600
+    )
+
+
+def _steps(checkpoint: Path) -> int:
+    return RunCheckpoints.state(checkpoint)["num_timesteps"]
+
+
+@pytest.mark.parametrize(
+    ("algorithm", "action_mode", "total"),
+    [
+        pytest.param("sac", "residual", 250),
+        pytest.param("ppo", "torque", 512, marks=pytest.mark.slow),
+        pytest.param("sac", "torque", 250, marks=pytest.mark.slow),
+        pytest.param("ppo", "residual", 512, marks=pytest.mark.slow),
+    ],
+)
+def test_a_tiny_run_trains_checkpoints_and_exports(tmp_path, algorithm, action_mode, total):
+    run = tmp_path / "run"
+    done = _train(
+        run,
+        "--algorithm", algorithm, "--action-mode", action_mode,
+        "--total-timesteps", str(total), *TINY[algorithm],
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    config = json.loads((run / "config.json").read_text())
+    assert config["agent"] == f"{action_mode}-{algorithm}"
+    assert config["env_kwargs"]["action_mode"] == action_mode
+    assert _steps(RunCheckpoints(run / "checkpoints").latest()) == total
+    assert list((run / "tb").glob("train_*/events.out.tfevents.*"))
+    policy = load_policy(run / "policy")
+    assert policy.config["training"]["num_timesteps"] == total
+    assert policy.config["training"]["commands"] == config["commands"]
+    assert "python train.py" in (run / "policy" / "card.md").read_text()
+    action, _ = policy.predict([0.86] + [0.0] * 14)
+    assert action.shape == (4,)
+
+
+def _interrupt_after_first_checkpoint(run: Path, *extra: str, ctrl_c: bool = False) -> int:
+    """Starts a run, sends SIGTERM once its first checkpoint exists (or SIGINT to its whole
+    process group, as Ctrl-C in a terminal does); its exit status."""
+    process = subprocess.Popen(
+        _command(run, *extra),
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 300
+    try:
+        while RunCheckpoints(run / "checkpoints").latest() is None:
+            assert process.poll() is None, "the run ended before its first checkpoint"
+            assert time.monotonic() < deadline, "no checkpoint within 300 s"
+            time.sleep(0.02)
+        if ctrl_c:
+            os.killpg(process.pid, signal.SIGINT)
+        else:
+            process.send_signal(signal.SIGTERM)
+        return process.wait(timeout=300)
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
+def _resumed_model(run: Path, algorithm: str):
+    config = json.loads((run / "config.json").read_text())
+    venv = make_vec_env(config["env_id"], config["env_kwargs"], config["n_envs"]).venv
+    checkpoint = RunCheckpoints(run / "checkpoints").latest()
+    return RunCheckpoints.load(checkpoint, algorithm, venv), checkpoint
+
+
+def test_sigterm_checkpoints_and_resume_ends_at_exactly_the_total(tmp_path):
+    run, total, rollout = tmp_path / "run", 2048, 256
+    extra = ["--total-timesteps", str(total), "--checkpoint-every", str(rollout), *TINY["ppo"]]
+    assert _interrupt_after_first_checkpoint(run, *extra) == 128 + signal.SIGTERM
+    stopped_at = _steps(RunCheckpoints(run / "checkpoints").latest())
+    assert rollout <= stopped_at < total and stopped_at % rollout == 0
+    assert not (run / "policy").exists()  # an interrupted run exports nothing
+
+    resumed = _train(run, "--resume")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "resuming from" in resumed.stdout
+    model, checkpoint = _resumed_model(run, "ppo")
+    assert model.num_timesteps == _steps(checkpoint) == total
+    # Adam went on counting: every rollout's 2 epochs x 2 minibatches, none lost or repeated.
+    adam = model.policy.optimizer.state_dict()["state"].values()
+    assert {state["step"].item() for state in adam} == {total // rollout * 2 * 2}
+    statistics = model.get_vec_normalize_env()
+    assert statistics.obs_rms.count > total  # every step's observation, before and after
+    config = json.loads((run / "config.json").read_text())
+    assert len(config["commands"]) == 2 and config["commands"][1].endswith("--resume")
+    assert RunCheckpoints.state(checkpoint)["wall_time_s"] > 0
+    observation = statistics.reset()
+    action, _ = model.predict(observation, deterministic=True)
+    assert action.shape == (2, 4)
+    policy = load_policy(run / "policy")
+    assert policy.config["training"]["num_timesteps"] == total
+    statistics.close()
+
+
+@pytest.mark.slow
+def test_sac_resumes_with_its_replay_buffer(tmp_path):
+    run, total = tmp_path / "run", 500
+    extra = ["--algorithm", "sac", "--total-timesteps", str(total), "--checkpoint-every", "150"]
+    assert _interrupt_after_first_checkpoint(run, *extra, *TINY["sac"]) == 128 + signal.SIGTERM
+    checkpoints = RunCheckpoints(run / "checkpoints")
+    stopped_at = _steps(checkpoints.latest())
+    assert 150 <= stopped_at < total
+    resumed = _train(run, "--resume")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    model, checkpoint = _resumed_model(run, "sac")
+    assert model.num_timesteps == total
+    assert model.replay_buffer.pos == total  # every transition, none lost at the interruption
+    assert [p.parent for p in (run / "checkpoints").glob("step_*/replay_buffer.pkl")] == [
+        checkpoint
+    ]
+    action, _ = model.predict(model.get_vec_normalize_env().reset(), deterministic=True)
+    assert action.shape == (1, 4)
+
+
+@pytest.mark.slow
+def test_ctrl_c_with_worker_processes_checkpoints_once_and_stops(tmp_path):
+    run = tmp_path / "run"
+    extra = ["--total-timesteps", "4096", "--checkpoint-every", "256", "--vec-env", "subproc"]
+    status = _interrupt_after_first_checkpoint(run, *extra, *TINY["ppo"], ctrl_c=True)
+    assert status == 128 + signal.SIGINT  # the workers ignored it: the trainer saved and ended
+    stopped_at = _steps(RunCheckpoints(run / "checkpoints").latest())
+    assert 256 <= stopped_at < 4096 and not (run / "policy").exists()
+
+
+def test_bad_arguments_are_named_before_any_work(tmp_path):
+    def rejects(message: str, **fields) -> None:
+        with pytest.raises(ValueError, match=message):
+            train.configure(train.Args(run_dir=tmp_path / "new", **fields))
+
+    rejects(r"multiple of the 4000 steps .*not 1000: e\.g\. 4000$", total_timesteps=1000)
+    rejects(r"not 9000: e\.g\. 8000 or 12000", total_timesteps=9000)
+    rejects("--n-envs", n_envs=0)
+    rejects("--friction", friction=(0.5, 0.1))
+    rejects("must not set 'friction'", env_kwargs='{"friction": 0.3}')
+    rejects("--hyperparameters must be a JSON object", hyperparameters="[1]")
+    rejects("--env-kwargs must be a JSON object", env_kwargs="{oops")
+    rejects("--checkpoint-every", checkpoint_every=0)
+    rejects("--torch-threads", torch_threads=0)
+    rejects("--resume needs a --run-dir", resume=True)
+    (tmp_path / "new").mkdir()
+    (tmp_path / "new" / "config.json").write_text("{}")
+    rejects("holds a run already")
+    done = _train(tmp_path / "cli", "--total-timesteps", "1000")
+    assert done.returncode != 0 and "Traceback" not in done.stderr
+    assert "--total-timesteps must be a positive multiple" in done.stderr
+    assert not (tmp_path / "cli").exists()
