@@ -37,6 +37,7 @@ from stable_baselines3.common.utils import update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
 
 __all__ = [
+    "ACTIVATIONS",
     "AGENTS",
     "ALGORITHMS",
     "AgentRecipe",

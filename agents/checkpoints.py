@@ -431,6 +431,8 @@ def shipped_agents(root: Path = SHIPPED_DIR) -> list[ShippedAgent]:
     none."""
     found = []
     for config_path in sorted(Path(root).glob(f"*/{CONFIG_FILE}")):
+        if config_path.parent.name.startswith("."):  # an export that never finished
+            continue
         config = json.loads(config_path.read_text())
         if config.get("format") != FORMAT:
             continue
