@@ -217,7 +217,9 @@ def _closed_loop(
         # The controller keeps its single-support law: it sees the stance foot's own dynamics in
         # its current mode (an IO-linearising law cannot invert the double-support dynamics,
         # whose four constraints leave three degrees of freedom for four outputs).
-        control = _stance_foot_dynamics(sym, actuation, stance, mu[0], stick[0], sigma[0])
+        control = _stance_foot_dynamics(
+            sym, actuation, stance, mu[0], contact[0], stick[0], sigma[0]
+        )
     else:
         held, mu, sigma, params, boundary = inputs
         dynamics = domain_dynamics(
@@ -306,25 +308,22 @@ def _closed_loop(
     return rhs, tuple(observe_fn(x, *inputs))
 
 
-def _stance_foot_dynamics(sym, actuation, stance, mu, stick, sigma):
-    """The stance foot's single-support dynamics in its mode (sticking, or slipping with sigma)."""
-    sticking = domain_dynamics(
-        sym.D, sym.H, actuation, stance.jacobian, stance.jacobian_dot_qd, Domain.STICK, mu
+def _stance_foot_dynamics(sym, actuation, stance, mu, contact, stick, sigma):
+    """The stance foot's single-support dynamics in its mode (sticking, slipping with sigma, or
+    in the air): what the controller sees in the single-support domain of that mode, so that a
+    candidate mode solved here agrees with the domain the simulator then integrates."""
+    sticking, slipping, flying = (
+        domain_dynamics(
+            sym.D, sym.H, actuation, stance.jacobian, stance.jacobian_dot_qd, domain, mu, sigma
+        )
+        for domain in (Domain.STICK, Domain.SLIP_FORWARD, Domain.FLIGHT)
     )
-    slipping = domain_dynamics(
-        sym.D,
-        sym.H,
-        actuation,
-        stance.jacobian,
-        stance.jacobian_dot_qd,
-        Domain.SLIP_FORWARD,
-        mu,
-        sigma,
-    )
-    return _Selected(
-        drift=ca.if_else(stick > 0.5, sticking.drift, slipping.drift),
-        input_matrix=ca.if_else(stick > 0.5, sticking.input_matrix, slipping.input_matrix),
-    )
+
+    def select(field: str) -> ca.SX:
+        grounded = ca.if_else(stick > 0.5, getattr(sticking, field), getattr(slipping, field))
+        return ca.if_else(contact > 0.5, grounded, getattr(flying, field))
+
+    return _Selected(drift=select("drift"), input_matrix=select("input_matrix"))
 
 
 @dataclass(frozen=True)
