@@ -5,6 +5,11 @@ gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action; W
 random actions. Both run in this process, one after the other, on one core; episodes restart when
 they end. The ratio above 1 means the biped simulates faster than Walker2d. Target: at least 1.
 
+A second line runs the env on ice (``friction=0.05``), where the reference ends up standing in
+double support (both feet on the ground, the two-contact Coulomb problem solved at every stage),
+so double-support stepping is reported beside single support; a third on dry ground
+(``friction=1.0``: single support only, the walking hot path).
+
 Run: ``python benchmarks/bench_env.py [--seconds 20]``.
 """
 
@@ -44,14 +49,17 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0, help="wall time per environment")
     args = parser.parse_args()
     biped, biped_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True)
+    dry, dry_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True, friction=1.0)
+    ice, ice_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True, friction=0.05)
     walker, walker_episodes = rate("Walker2d-v5", args.seconds, zero_action=False)
-    print(
-        f"SlipperyBiped-v0 (defaults, zero residual): {biped:7.1f} sim-s/s ({biped_episodes} ep.)"
-    )
-    print(
-        f"Walker2d-v5 (random actions):               {walker:7.1f} sim-s/s ({walker_episodes} ep.)"
-    )
-    print(f"ratio SlipperyBiped-v0 / Walker2d-v5: {biped / walker:.2f}")
+    rows = [
+        ("SlipperyBiped-v0 (defaults, zero residual)", biped, biped_episodes),
+        ("SlipperyBiped-v0 (mu = 1.0: single support)", dry, dry_episodes),
+        ("SlipperyBiped-v0 (mu = 0.05: double support)", ice, ice_episodes),
+        ("Walker2d-v5 (random actions)", walker, walker_episodes),
+    ]
+    for name, value, episodes in rows:
+        print(f"{name:46s} {value:7.1f} sim-s/s ({episodes} ep.), {value / walker:.2f}x Walker2d")
 
 
 if __name__ == "__main__":
