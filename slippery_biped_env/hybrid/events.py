@@ -27,6 +27,8 @@ FAULT_REASONS = {
     "separating, sticking or sliding) is consistent",
     "impact_ambiguous": "several distinct impact outcomes are consistent",
     "non_finite": "the state became NaN or infinite",
+    "substep_budget": "one advance needed more integration calls than its budget (stiff "
+    "settings, or steps shrinking without end)",
     "stalled": "a guard keeps firing at the same instant and no transition clears it (a "
     "degenerate contact configuration the rules cannot resolve)",
     "liftoff": "the stance foot left the ground and flight simulation is off",

@@ -134,6 +134,10 @@ class HybridSimulator:
             again within microseconds, again and again: the chattering sequence converges to
             double support, and this takes its limit at once. The velocity it removes (a
             D-orthogonal projection, so kinetic energy can only drop) is booked as impact loss.
+        max_calls_per_advance: compiled integration calls one :meth:`advance` may take (each of
+            ``substeps_per_call`` steps); more is a ``substep_budget`` fault, so stiff settings
+            or an unforeseen loop end with a named reason instead of hanging (a walking 10 ms
+            period takes a few calls).
         record: keep every substep's state, for plots and tests (:meth:`trajectory`).
 
     ``friction`` (a :class:`FrictionField`) may be replaced between resets: compiled functions
@@ -155,6 +159,7 @@ class HybridSimulator:
         zeno_window: float = 1e-3,
         zeno_max_events: int = 12,
         rebound_speed: float = 1e-3,
+        max_calls_per_advance: int = 20_000,
         record: bool = False,
         compile: bool = True,
     ):
@@ -180,6 +185,11 @@ class HybridSimulator:
                 f"rebound_speed must be a non-negative speed in m/s, not {rebound_speed}"
             )
         self.rebound_speed = float(rebound_speed)
+        if max_calls_per_advance < 1:
+            raise ValueError(
+                f"max_calls_per_advance must be at least 1, not {max_calls_per_advance}"
+            )
+        self.max_calls_per_advance = int(max_calls_per_advance)
         self.record = record
         self._functions: dict[tuple[str, str], DomainFunctions] = build_domain_functions(
             biped, self.controller, self.substeps_per_call, compile=compile
@@ -433,8 +443,16 @@ class HybridSimulator:
         start_time, start_accounts = self._time, self._x[2 * self._n :].copy()
         start_loss = self._impact_loss
         end_time = self._time + duration
+        calls = 0
         while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
+            calls += 1
             try:
+                if calls > self.max_calls_per_advance:
+                    self._set_fault(
+                        "substep_budget",
+                        f"{self.max_calls_per_advance} integration calls did not finish the "
+                        f"{duration:.3g} s asked for (stopped at t = {self._time:.9f} s)",
+                    )
                 self._integrate_until(end_time)
             except _Halt:
                 break

@@ -288,3 +288,13 @@ def test_bad_input_is_named(amber, make_pd_simulator):
         FrictionField(0.5, ((0.0, 1.0, 0.1), (0.5, 2.0, 0.2)))
     with pytest.raises(ValueError, match="x_start < x_end"):
         FrictionField(0.5, ((1.0, 0.0, 0.1),))
+
+
+def test_an_advance_that_cannot_finish_within_its_budget_is_a_named_fault(amber):
+    """Stiff gains make the step size collapse; the budget ends the advance with a reason."""
+    sim = HybridSimulator(amber, JointPD(POSTURE, kp=1e8, kd=1e6), max_calls_per_advance=50)
+    q, qd = stance_state(amber, POSTURE)
+    sim.reset(q, qd, "left")
+    sim.advance(0.01)
+    assert sim.fault is not None and sim.fault.reason == "substep_budget"
+    assert sim.fault.reason in FAULT_REASONS
