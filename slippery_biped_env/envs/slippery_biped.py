@@ -379,6 +379,45 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             self.render()
         return self._observation(features), reward, reason is not None, False, info
 
+    def get_state(self) -> dict[str, Any]:
+        """The env's full state: the simulator's (:class:`~..hybrid.SimulatorState`), the
+        episode's bookkeeping and the random generator, for planning, lookahead and MPC.
+
+        ``set_state`` on this env, or on another made with the same arguments, continues the
+        episode bit for bit. ``copy.deepcopy`` and pickling are built on it.
+        """
+        generator = self._np_random
+        return {
+            "simulator": self._physics.sim.get_state(),
+            "mu": self._mu,
+            "start_x": self._start_x,
+            "hip_x": self._hip_x,
+            "steps_walked": self._steps_walked,
+            "episode_over": self._episode_over,
+            "speed_window": self._speed_window.get_state(),
+            "np_random": None if generator is None else generator.bit_generator.state,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state taken by :meth:`get_state`."""
+        self._physics.sim.set_state(state["simulator"])
+        self._mu, self._start_x, self._hip_x = state["mu"], state["start_x"], state["hip_x"]
+        self._steps_walked, self._episode_over = state["steps_walked"], state["episode_over"]
+        self._speed_window.set_state(state["speed_window"])
+        if state["np_random"] is not None:
+            self._np_random = np.random.Generator(np.random.PCG64())
+            self._np_random.bit_generator.state = state["np_random"]
+
+    def __getstate__(self) -> dict[str, Any]:
+        # EzPickle rebuilds the env from its arguments; the episode's state rides along.
+        return {**EzPickle.__getstate__(self), "_episode_state": self.get_state()}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        episode = state.pop("_episode_state", None)
+        EzPickle.__setstate__(self, state)
+        if episode is not None:
+            self.set_state(episode)
+
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             gym.logger.warn("render() needs a render_mode: 'rgb_array' or 'human'")

@@ -60,6 +60,13 @@ class SpeedWindow:
     def clear(self) -> None:
         self._progress_m.clear()
 
+    def get_state(self) -> tuple[float, ...]:
+        return tuple(self._progress_m)
+
+    def set_state(self, progress_m: tuple[float, ...]) -> None:
+        self._progress_m.clear()
+        self._progress_m.extend(progress_m)
+
     def push(self, progress_m: float) -> float:
         """Adds one period's progress (m); returns the mean speed over the window (m/s)."""
         self._progress_m.append(float(progress_m))

@@ -19,6 +19,7 @@ from slippery_biped_env.hybrid.simulator import (
     HybridSimulator,
     Observation,
     SimulationFault,
+    SimulatorState,
     Trajectory,
 )
 from slippery_biped_env.hybrid.terrain import FrictionField
@@ -40,6 +41,7 @@ __all__ = [
     "Observation",
     "PassiveController",
     "SimulationFault",
+    "SimulatorState",
     "Trajectory",
     "domain_dynamics",
     "edge_name",

@@ -42,6 +42,16 @@ class EventLog:
             f"(the accumulating edge)"
         )
 
+    @property
+    def recent(self) -> tuple[tuple[float, str], ...]:
+        """(time, edge) of the events inside the Zeno window."""
+        return tuple(self._recent)
+
+    def restore(self, events: list[Event], recent: tuple[tuple[float, str], ...]) -> None:
+        """Back to a saved log (nothing pending: those events were reported already)."""
+        self.events, self._pending = list(events), []
+        self._recent = deque(recent)
+
     def take_pending(self) -> list[Event]:
         """The events logged since the last call (reported by each advance)."""
         pending, self._pending = self._pending, []

@@ -63,7 +63,7 @@ from slippery_biped_env.hybrid.integrator import (
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
 from slippery_biped_env.hybrid.terrain import FrictionField
 
-__all__ = ["HybridSimulator", "Observation", "SimulationFault", "Trajectory"]
+__all__ = ["HybridSimulator", "Observation", "SimulationFault", "SimulatorState", "Trajectory"]
 
 _FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
 _NO_HITS = np.zeros(0, dtype=np.intp)
@@ -100,6 +100,36 @@ class Observation:
     def foot_acceleration(self) -> np.ndarray:
         """(x, z) acceleration of the stance foot, m/s^2."""
         return self.feet_acceleration[0]
+
+
+@dataclass(frozen=True)
+class SimulatorState:
+    """Everything that determines the rest of a simulation (like MuJoCo's ``mj_getState``).
+
+    Restoring it with :meth:`HybridSimulator.set_state` continues bit for bit as the original
+    would have. Plain numbers, arrays and the simulator's own records: it pickles.
+    """
+
+    state: np.ndarray  # (q, qd, running integrals)
+    time: float
+    step_size: float  # the adaptive step the next call starts from
+    held: np.ndarray
+    stance_leg: str
+    domain: Domain
+    modes: FootModes
+    mu_feet: np.ndarray
+    boundaries: np.ndarray
+    guards: np.ndarray
+    impact_loss: float
+    friction: FrictionField
+    parameters: np.ndarray
+    events: tuple[Event, ...]
+    recent_events: tuple[tuple[float, str], ...]
+    fault: Fault | None
+    separating: int | None
+    stalled: int
+    last_handled_time: float
+    is_reset: bool
 
 
 @dataclass(frozen=True)
@@ -325,6 +355,54 @@ class HybridSimulator:
         """Torques, contact force, guards and accelerations at the current state."""
         held = self._held if held_input is None else self._check_held(held_input)
         return self._observe(self._domain, held)
+
+    def get_state(self) -> SimulatorState:
+        """The full state of the simulation, to restore later with :meth:`set_state`."""
+        return SimulatorState(
+            state=self._x.copy(),
+            time=self._time,
+            step_size=self._h,
+            held=self._held.copy(),
+            stance_leg=self._stance,
+            domain=self._domain,
+            modes=self._modes,
+            mu_feet=self._mu_feet.copy(),
+            boundaries=self._boundaries.copy(),
+            guards=self._guards.copy(),
+            impact_loss=self._impact_loss,
+            friction=self.friction,
+            parameters=self._parameters.copy(),
+            events=tuple(self._log_book.events),
+            recent_events=self._log_book.recent,
+            fault=self._fault,
+            separating=self._separating,
+            stalled=self._stalled,
+            last_handled_time=self._last_handled_time,
+            is_reset=self._is_reset,
+        )
+
+    def set_state(self, state: SimulatorState) -> None:
+        """Continue from a state taken by :meth:`get_state` (of this or an identical simulator).
+
+        The trajectory recording, if any, restarts at the restored state.
+        """
+        if state.state.shape != self._x.shape or state.parameters.shape != self._parameters.shape:
+            raise ValueError("the state belongs to a simulator of another model or controller")
+        self._x = state.state.copy()
+        self._time, self._h = state.time, state.step_size
+        self._held = state.held.copy()
+        self._stance, self._domain, self._modes = state.stance_leg, state.domain, state.modes
+        self._mu_feet, self._boundaries = state.mu_feet.copy(), state.boundaries.copy()
+        self._guards = state.guards.copy()
+        self._impact_loss = state.impact_loss
+        self.friction = state.friction
+        self._parameters = state.parameters.copy()
+        self._log_book.restore(list(state.events), state.recent_events)
+        self._fault = state.fault
+        self._separating, self._stalled = state.separating, state.stalled
+        self._last_handled_time, self._is_reset = state.last_handled_time, state.is_reset
+        self._recorder.clear()
+        self._record_sample()
 
     # ----------------------------------------------------------------- starting
 

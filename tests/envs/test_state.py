@@ -1,0 +1,58 @@
+"""Saving and restoring an episode: get_state/set_state, deepcopy and pickling."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+
+import gymnasium as gym
+import numpy as np
+
+from slippery_biped_env.envs import ENV_ID
+
+
+def _rollout(env, actions):
+    out = []
+    for action in actions:
+        observation, reward, terminated, truncated, info = env.step(action)
+        out.append((observation, reward, terminated, info["x_position"], info["energy"]))
+        if terminated or truncated:
+            break
+    return out
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for (obs_a, *rest_a), (obs_b, *rest_b) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(obs_a, obs_b)
+        assert rest_a == rest_b
+
+
+def test_restoring_a_state_reproduces_the_rest_of_the_episode_bit_for_bit():
+    env = gym.make(ENV_ID, friction=(0.1, 1.0), reset_noise_scale=0.02)
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    _rollout(env, rng.uniform(-0.3, 0.3, (40, 4)))
+    saved = env.unwrapped.get_state()
+    actions = rng.uniform(-0.3, 0.3, (150, 4))
+    first = _rollout(env, actions)
+    env.unwrapped.set_state(saved)
+    _same(first, _rollout(env, actions))
+    # and the random generator: the next episodes start alike
+    env.unwrapped.set_state(saved)
+    start_a = env.reset()[0]
+    env.unwrapped.set_state(saved)
+    np.testing.assert_array_equal(start_a, env.reset()[0])
+    env.close()
+
+
+def test_deepcopy_and_pickle_continue_mid_episode():
+    env = gym.make(ENV_ID, friction=0.3)  # the wrappers travel along, in step with the env
+    env.reset(seed=1)
+    actions = np.random.default_rng(1).uniform(-0.2, 0.2, (60, 4))
+    _rollout(env, actions[:20])
+    twin = copy.deepcopy(env)
+    thawed = pickle.loads(pickle.dumps(env))
+    reference = _rollout(env, actions[20:])
+    _same(reference, _rollout(twin, actions[20:]))
+    _same(reference, _rollout(thawed, actions[20:]))
