@@ -21,6 +21,7 @@ from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.gait.poincare import StepFailed
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
+from slippery_biped_env.hybrid.steps import StepCounter
 from slippery_biped_env.metrics import mcot_plus
 
 __all__ = ["INFO_KEYS", "SlipperyBipedEnv"]
@@ -133,7 +134,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ``torque`` (applied, saturated, N m), ``reference_torque`` (the reference controller alone;
     zeros in torque mode), ``motor_work``, ``positive_work``, ``friction_work``, ``impact_loss``
     (J, this period), ``energy`` (kinetic + potential now, J), ``slip_distance`` (m, this
-    episode), ``steps_walked`` (touchdowns that swap the stance leg), ``mcot_plus`` (episode so
+    episode), ``steps_walked`` (steps as :mod:`slippery_biped_env.hybrid.steps` defines
+    them: touchdowns that swap the stance leg, at least 0.1 s apart), ``mcot_plus`` (episode so
     far), ``termination_reason`` (None or a name below), and the ``reward_*`` terms.
 
     ## Starting State
@@ -303,6 +305,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._mu = self._friction_range[0]
         self._start_x = 0.0
         self._steps_walked = 0
+        self._steps = StepCounter()
         self._hip_x = 0.0
         self._episode_over: str | None = "call reset() before step()"
 
@@ -332,6 +335,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         features = self._physics.features()
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0
+        self._steps.reset(sim.time)
         self._episode_over = None
         self._speed_window.clear()
         observation = self._observation(features)
@@ -352,9 +356,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
         result = self._physics.sim.advance(self.control_period, held_input=scale * action)
         features = self._physics.features()
-        self._steps_walked += sum(  # a step is a touchdown that makes the other foot the stance
-            event.is_impact and event.stance_after != event.stance_before for event in result.events
-        )
+        self._steps_walked += len(self._steps.steps_in(result.events))  # hybrid.steps: a step
         progress = float(features.hip[0]) - self._hip_x
         self._hip_x = float(features.hip[0])
         reason = (
@@ -393,6 +395,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "start_x": self._start_x,
             "hip_x": self._hip_x,
             "steps_walked": self._steps_walked,
+            "last_step_time": self._steps.last_step_time,
             "episode_over": self._episode_over,
             "speed_window": self._speed_window.get_state(),
             "np_random": None if generator is None else generator.bit_generator.state,
@@ -403,6 +406,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._physics.sim.set_state(state["simulator"])
         self._mu, self._start_x, self._hip_x = state["mu"], state["start_x"], state["hip_x"]
         self._steps_walked, self._episode_over = state["steps_walked"], state["episode_over"]
+        self._steps.last_step_time = state["last_step_time"]
         self._speed_window.set_state(state["speed_window"])
         if state["np_random"] is not None:
             self._np_random = np.random.Generator(np.random.PCG64())

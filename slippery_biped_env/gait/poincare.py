@@ -24,6 +24,7 @@ from scipy.optimize import brentq
 
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import HybridSimulator
+from slippery_biped_env.hybrid.steps import is_step
 
 __all__ = ["NoConsistentStart", "PoincareMap", "StabilityResult", "StepFailed", "analyse_gait"]
 
@@ -155,6 +156,7 @@ class PoincareMap:
         if sim.fault is not None:
             raise StepFailed(str(sim.fault))
         start_x = float(sim.foot_position(sim.stance_leg)[0])
+        start_time = sim.time
         edges = [e.edge for e in sim.events]
         peak = 0.0
         while sim.time < self.max_step_s:
@@ -167,7 +169,7 @@ class PoincareMap:
                 peak = max(peak, abs(force_x) / force_z)
             for event in result.events:
                 edges.append(event.edge)
-                if event.is_impact:
+                if is_step(event, start_time):  # hybrid.steps: the step ends here
                     totals = event.totals  # at the impact, not at the end of the period
                     end_foot = self.biped.evaluate(event.q_before, event.qd_before)
                     info = {

@@ -28,6 +28,7 @@ from slippery_biped_env.gait.gait import Gait
 from slippery_biped_env.gait.library import load_gait
 from slippery_biped_env.gait.poincare import PoincareMap
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
+from slippery_biped_env.hybrid.steps import is_step
 from slippery_biped_env.metrics import mcot_plus
 
 __all__ = ["PAPER", "Reproduction", "StepRecord", "Walk", "reproduce", "walk"]
@@ -134,8 +135,8 @@ def walk(sim: HybridSimulator, gait: Gait, mu: float, steps: int, controller: st
             return result
         for event in outcome.events:
             edges.append(event.edge)
-            if not event.is_impact or event.stance_after == event.stance_before:
-                continue  # a step is a touchdown of the other foot
+            if not is_step(event, last_time):
+                continue  # see hybrid.steps: a touchdown of the other foot, not chatter
             before = biped.evaluate(event.q_before, event.qd_before)
             after = biped.evaluate(event.q_after, event.qd_after)
             if before.com[1] < FALL_HEIGHT_M:

@@ -56,3 +56,20 @@ def test_deepcopy_and_pickle_continue_mid_episode():
     reference = _rollout(env, actions[20:])
     _same(reference, _rollout(twin, actions[20:]))
     _same(reference, _rollout(thawed, actions[20:]))
+
+
+def test_chattering_touchdowns_are_not_counted_as_steps():
+    """sticky-0.30 on mu = 0.1 once counted 23 steps in 40 ms while the hip moved 1 cm."""
+    from slippery_biped_env.hybrid.steps import MIN_STEP_DURATION_S
+
+    env = gym.make(ENV_ID, gait="sticky-0.30", friction=0.1)
+    _, info = env.reset(seed=0)
+    start_x, elapsed = info["x_position"], 0.0
+    for _ in range(300):
+        _, _, terminated, _, info = env.step(np.zeros(4))
+        elapsed += 0.01
+        if terminated:
+            break
+    assert info["steps_walked"] <= 1 + elapsed / MIN_STEP_DURATION_S
+    assert info["steps_walked"] <= 1 + abs(info["x_position"] - start_x) / 0.05
+    env.close()
