@@ -1,4 +1,4 @@
-"""The walking physics behind the environment: the hybrid simulator with named accessors.
+"""The walking physics behind the environment: a physics backend with named accessors.
 
 Following dm_control's split, the task (observation, reward, termination) never indexes raw
 arrays: it asks this object for the hip position, the torso pitch, the phase, the knee heights.
@@ -16,7 +16,7 @@ import numpy as np
 
 from slippery_biped_env.control import phase_position
 from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
-from slippery_biped_env.hybrid import HybridSimulator
+from slippery_biped_env.envs.backend import PhysicsBackend
 
 __all__ = ["Features", "WalkerPhysics"]
 
@@ -36,13 +36,13 @@ class Features:
 
 
 class WalkerPhysics:
-    """A :class:`HybridSimulator` plus the kinematic features the walking task reads."""
+    """A physics backend plus the kinematic features the walking task reads."""
 
     def __init__(
-        self, simulator: HybridSimulator, phase_range: tuple[float, float], phase: str = "linear"
+        self, backend: PhysicsBackend, phase_range: tuple[float, float], phase: str = "linear"
     ):
-        self.sim = simulator
-        biped: BipedDynamics = simulator.biped
+        self.backend = backend
+        biped: BipedDynamics = backend.biped
         self.biped = biped
         #: (p0, p1) of the gait: the phase variable is (p - p0) / (p1 - p0).
         self.gait_phase_range = phase_range
@@ -89,6 +89,15 @@ class WalkerPhysics:
         compiled = CompiledFunction.bundle(functions, f"{biped.mjmodel_name}_features")
         self._features = dict(zip(biped.leg_names, compiled, strict=True))
 
+    @property
+    def sim(self) -> PhysicsBackend:
+        """The backend (its older name): ``q``, ``qd``, ``stance_leg``, ``foot_position``."""
+        return self.backend
+
+    @property
+    def stance_leg(self) -> str:
+        return self.backend.stance_leg
+
     def _knee(self, leg: str) -> str:
         """The body whose origin is the knee: the one carrying the leg's last joint."""
         dof = self.biped.tree.leg(leg).dofs[-1]
@@ -98,8 +107,9 @@ class WalkerPhysics:
         raise ValueError(f"leg {leg!r} has no knee body")
 
     def features(self) -> Features:
-        function = self._features[self.sim.stance_leg]
-        hip, hip_velocity, phase, knees, top, energy, q_s, qd_s = function(self.sim.q, self.sim.qd)
+        backend = self.backend
+        function = self._features[backend.stance_leg]
+        hip, hip_velocity, phase, knees, top, energy, q_s, qd_s = function(backend.q, backend.qd)
         return Features(
             hip, hip_velocity, float(phase[0]), knees, float(top[0]), float(energy[0]), q_s, qd_s
         )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -14,12 +14,13 @@ from gymnasium.utils import EzPickle
 from slippery_biped_env.control import InputOutputLinearizing, OutputPD
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs import arguments
+from slippery_biped_env.envs.backend import BACKENDS, PhysicsBackend, make_backend
 from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer
 from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.gait.poincare import StepFailed
-from slippery_biped_env.hybrid import FrictionField, HybridSimulator, PassiveController
+from slippery_biped_env.hybrid import FrictionField, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.metrics import mcot_plus
 
@@ -48,9 +49,6 @@ INFO_KEYS = (
     "mcot_plus",
     "termination_reason",
 )
-#: The env integrates to 1e-8 per step (the simulator's default is 1e-9), which lets the step
-#: grow to 2.5 ms between events: twice the speed, energy still balanced to ~1e-7 J per period.
-_MAX_SUBSTEP_S, _SUBSTEPS_PER_CALL, _TOLERANCE = 2.5e-3, 4, 1e-8
 _ANGLE, _RATE, _SPEED = (-np.pi, np.pi), (-50.0, 50.0), (-10.0, 10.0)
 #: Bounds of the observation (see the table in the class docstring); values are clipped to them.
 _OBSERVATION_BOUNDS = np.array(
@@ -229,8 +227,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         FrictionField.of(self._friction_range[0], self._patches)  # where the strips lie
         arguments.choice("action_mode", action_mode, ("residual", "torque"))
         arguments.choice("reference_controller", reference_controller, ("pd", "io"))
-        if physics != "hybrid":
-            raise ValueError(f"physics={physics!r} is not available: only 'hybrid' (exact) for now")
+        arguments.choice("physics", physics, tuple(BACKENDS))
         residual_scale = arguments.positive_number("residual_scale", residual_scale)
         control_period = arguments.positive_number("control_period", control_period)
         io_epsilon = arguments.positive_number("io_epsilon", io_epsilon)
@@ -274,16 +271,14 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             controller = OutputPD(alpha, p0, p1, *pd_gains, phase=phase)
         else:
             controller = InputOutputLinearizing(alpha, p0, p1, epsilon=io_epsilon, phase=phase)
-        simulator = HybridSimulator(
-            biped,
-            controller,
-            friction=self._friction_range[0],
-            max_substep=_MAX_SUBSTEP_S,
-            substeps_per_call=_SUBSTEPS_PER_CALL,
-            tolerance=_TOLERANCE,
-        )
-        self._physics = WalkerPhysics(simulator, (p0, p1), phase)
-        self._chart = PoincareMap(simulator)
+        self.physics = physics
+        backend: PhysicsBackend = make_backend(physics, biped, controller)
+        backend.set_ground(FrictionField.of(self._friction_range[0], self._patches))
+        self._backend = backend
+        self._physics = WalkerPhysics(backend, (p0, p1), phase)
+        # Only the chart of the Poincare section is used (start states), which needs the biped
+        # alone: the map itself, which steps a hybrid simulator, is never called here.
+        self._chart = PoincareMap(cast(Any, backend))
         self._task = WalkingTask(
             nominal_speed_mps=self.gait.speed_mps,
             weights=weights,
@@ -314,19 +309,19 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         super().reset(seed=seed)
         low, high = self._friction_range
         self._mu = float(self.np_random.uniform(low, high)) if high > low else low
-        sim = self._physics.sim
-        sim.friction = FrictionField.of(self._mu, self._patches)
+        backend = self._backend
+        backend.set_ground(FrictionField.of(self._mu, self._patches))
         problem = "no attempt"
         for _ in range(20):
             try:
                 q, qd, stance = self._start_state()
-                sim.reset_at_touchdown(q, qd, stance)
+                start = backend.start_at_touchdown(q, qd, stance)
             except (StepFailed, ValueError) as error:  # this draw of the noise is no touchdown
                 problem = str(error)
                 continue
-            if sim.fault is None:
+            if start.termination is None:
                 break
-            problem = str(sim.fault)
+            problem = str(start.termination_detail)
         else:
             raise RuntimeError(f"no consistent start found at mu = {self._mu}: {problem}")
         features = self._physics.features()
@@ -334,9 +329,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._steps_walked = 0
         self._episode_over = None
         self._speed_window.clear()
-        observation = self._observation(features)
-        info = self._info(features, None, events=list(sim.events), reason=None)
-        info["impact_loss"] = sim.totals["impact_loss"]  # the touchdown the episode starts with
+        snapshot = backend.snapshot()
+        observation = self._observation(features, snapshot)
+        info = self._info(features, snapshot, None, events=start.events, reason=None)
+        info["impact_loss"] = start.impact_loss  # the touchdown the episode starts with
         info.update(dict.fromkeys(REWARD_KEYS, 0.0))
         return observation, info
 
@@ -350,16 +346,15 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             raise ValueError(f"the action must be finite, got {action.tolist()}")
         action = np.clip(action, -1.0, 1.0)
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
-        result = self._physics.sim.advance(self.control_period, held_input=scale * action)
+        result = self._backend.advance(self.control_period, scale * action)
         features = self._physics.features()
-        self._steps_walked += sum(  # a step is a touchdown that makes the other foot the stance
-            event.is_impact and event.stance_after != event.stance_before for event in result.events
-        )
+        snapshot = self._backend.snapshot()
+        self._steps_walked += result.steps  # touchdowns that made the other foot the stance foot
         progress = float(features.hip[0]) - self._hip_x
         self._hip_x = float(features.hip[0])
         reason = (
-            result.fault.reason
-            if result.fault is not None
+            result.termination
+            if result.termination is not None
             else self._task.fall(self._physics, features)
         )
         terms = self._task.reward_terms(
@@ -373,11 +368,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         if reason is not None:
             self._episode_over = f"the episode has terminated ({reason}): call reset() first"
         reward = sum(terms[key] for key in REWARD_KEYS)
-        info = self._info(features, result, events=result.events, reason=reason)
+        info = self._info(features, snapshot, result, events=result.events, reason=reason)
         info.update(terms)
         if self.render_mode == "human":
             self.render()
-        return self._observation(features), reward, reason is not None, False, info
+        return self._observation(features, snapshot), reward, reason is not None, False, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -386,9 +381,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         if self._renderer is None:
             model = self._physics.biped.mjmodel
             self._renderer = BipedRenderer(model, self.render_mode, *self._render_size)
-        sim = self._physics.sim
-        slipping = sim.foot_position(sim.stance_leg) if sim.domain.kind == "slip" else None
-        return self._renderer.render(sim.q, self._patches, slipping)
+        backend = self._backend
+        snapshot = backend.snapshot()
+        slipping = backend.foot_position(snapshot.stance_leg) if snapshot.domain == "slip" else None
+        return self._renderer.render(snapshot.q, self._patches, slipping)
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -414,30 +410,28 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             qd = other.to_mujoco(chart.labelling.to_stance(qd))
         return q, qd, stance
 
-    def _observation(self, features) -> np.ndarray:
-        mu = self._physics.sim.mu if self.observe_friction else None
+    def _observation(self, features, snapshot) -> np.ndarray:
+        mu = snapshot.mu if self.observe_friction else None
         observation = self._task.observation(self._physics, features, mu)
         return np.clip(observation, self._observation_low, self._observation_high)
 
-    def _info(self, features, result, *, events, reason) -> dict[str, Any]:
-        sim = self._physics.sim
-        flying = sim.domain.kind == "flight"
-        observation = sim.observe()
-        totals = sim.totals
+    def _info(self, features, snapshot, result, *, events, reason) -> dict[str, Any]:
+        flying = snapshot.domain == "flight"
+        totals = snapshot.totals
         distance = float(features.hip[0]) - self._start_x
         mcot = mcot_plus(totals["positive_work"], self._mass_kg, self._gravity, distance)
         return {
             "x_position": float(features.hip[0]),
             "x_velocity": float(features.hip_velocity[0]),
-            "domain": sim.domain.kind,
-            "stance_leg": sim.stance_leg,
-            "mu": sim.mu,
-            "events": [{"time": e.time, "edge": e.edge} for e in events],
-            "contact_force": np.zeros(2) if flying else observation.contact_force,
-            "contact_forces": observation.contact_forces,
-            "foot_modes": tuple(mode.kind for mode in sim.foot_modes),
-            "torque": observation.torque,
-            "reference_torque": observation.reference_torque
+            "domain": snapshot.domain,
+            "stance_leg": snapshot.stance_leg,
+            "mu": snapshot.mu,
+            "events": events,
+            "contact_force": np.zeros(2) if flying else snapshot.contact_forces[0],
+            "contact_forces": snapshot.contact_forces,
+            "foot_modes": snapshot.foot_modes,
+            "torque": snapshot.torque,
+            "reference_torque": snapshot.reference_torque
             if self.action_mode == "residual"
             else np.zeros(4),
             "motor_work": 0.0 if result is None else result.motor_work,

@@ -90,7 +90,7 @@ class WalkingTask:
         self, physics: WalkerPhysics, features: Features, mu: float | None
     ) -> np.ndarray:
         q_s, qd_s = features.q_stance, features.qd_stance
-        stance_sign = 1.0 if physics.sim.stance_leg == physics.biped.leg_names[0] else -1.0
+        stance_sign = 1.0 if physics.stance_leg == physics.biped.leg_names[0] else -1.0
         parts: list[Any] = [
             [features.hip[1]],  # hip height
             q_s[2:],  # pitch, then sk, sh, nsh, nsk
@@ -141,7 +141,7 @@ class WalkingTask:
             return "knee_on_ground"
         if features.torso_top_height < 0.0:
             return "torso_on_ground"
-        low, high = physics.joint_ranges[physics.sim.stance_leg]
+        low, high = physics.joint_ranges[physics.stance_leg]
         joints = q_s[physics.n_base :]
         if ((joints < low) | (joints > high)).any():
             return "joint_limit"

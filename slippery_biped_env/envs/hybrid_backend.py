@@ -1,0 +1,110 @@
+"""The exact stick/slip hybrid simulator behind the backend interface (``physics="hybrid"``).
+
+A thin adapter: every call goes straight to :class:`~slippery_biped_env.hybrid.HybridSimulator`,
+and the snapshot is one compiled ``observe`` call, as the env made before the interface existed,
+so the interface costs no speed and loses no information (the simulator itself stays reachable
+as :attr:`HybridBackend.simulator`, with its full event records).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.envs.backend import Snapshot, StepReport
+from slippery_biped_env.hybrid import FrictionField, HybridSimulator
+from slippery_biped_env.hybrid.controller import Controller
+from slippery_biped_env.hybrid.events import AdvanceResult, Event
+
+__all__ = ["HybridBackend"]
+
+#: The env integrates to 1e-8 per step (the simulator's default is 1e-9), which lets the step
+#: grow to 2.5 ms between events: twice the speed, energy still balanced to ~1e-7 J per period.
+MAX_SUBSTEP_S, SUBSTEPS_PER_CALL, TOLERANCE = 2.5e-3, 4, 1e-8
+
+
+class HybridBackend:
+    """:class:`HybridSimulator` as a :class:`~slippery_biped_env.envs.backend.PhysicsBackend`."""
+
+    def __init__(
+        self,
+        biped: BipedDynamics,
+        controller: Controller,
+        *,
+        max_substep_s: float = MAX_SUBSTEP_S,
+        substeps_per_call: int = SUBSTEPS_PER_CALL,
+        tolerance: float = TOLERANCE,
+    ):
+        self.biped = biped
+        self.simulator = HybridSimulator(
+            biped,
+            controller,
+            max_substep=max_substep_s,
+            substeps_per_call=substeps_per_call,
+            tolerance=tolerance,
+        )
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.simulator.q
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.simulator.qd
+
+    @property
+    def stance_leg(self) -> str:
+        return self.simulator.stance_leg
+
+    def foot_position(self, leg: str) -> np.ndarray:
+        return self.simulator.foot_position(leg)
+
+    def set_ground(self, field: FrictionField) -> None:
+        self.simulator.friction = field
+
+    def start_at_touchdown(
+        self, q: np.ndarray, qd_minus: np.ndarray, stance_leg: str
+    ) -> StepReport:
+        sim = self.simulator
+        events = sim.reset_at_touchdown(q, qd_minus, stance_leg)
+        report = _report(events)
+        report.impact_loss = sim.totals["impact_loss"]
+        if sim.fault is not None:
+            report.termination, report.termination_detail = sim.fault.reason, str(sim.fault)
+        return report
+
+    def advance(self, duration_s: float, held_input: np.ndarray) -> StepReport:
+        result: AdvanceResult = self.simulator.advance(duration_s, held_input=held_input)
+        report = _report(result.events)
+        report.motor_work, report.positive_work = result.motor_work, result.positive_work
+        report.friction_work, report.slip_distance = result.friction_work, result.slip_distance
+        report.impact_loss = result.impact_loss
+        if result.fault is not None:
+            report.termination = result.fault.reason
+            report.termination_detail = str(result.fault)
+        return report
+
+    def snapshot(self) -> Snapshot:
+        sim = self.simulator
+        observation = sim.observe()
+        return Snapshot(
+            q=sim.q,
+            qd=sim.qd,
+            stance_leg=sim.stance_leg,
+            domain=sim.domain.kind,
+            foot_modes=tuple(mode.kind for mode in sim.foot_modes),  # type: ignore[arg-type]
+            mu=sim.mu,
+            contact_forces=observation.contact_forces,
+            torque=observation.torque,
+            reference_torque=observation.reference_torque,
+            totals=sim.totals,
+        )
+
+
+def _report(events: list[Event]) -> StepReport:
+    impacts = [event for event in events if event.is_impact]
+    return StepReport(
+        events=[{"time": event.time, "edge": event.edge} for event in events],
+        touchdowns=len(impacts),
+        steps=sum(event.stance_after != event.stance_before for event in impacts),
+    )
