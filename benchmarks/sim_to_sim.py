@@ -1,0 +1,86 @@
+"""Sim-to-sim: the reference gaits on the exact hybrid simulator and on MuJoCo's soft contact.
+
+For each friction coefficient, gait (sticky-0.30, slippery-0.30) and reference controller (PD,
+IO), one zero-residual episode of ``--seconds`` per physics backend, from the same seeded start;
+printed as a markdown table: steps walked, stance slip per step (mm), the fall or fault that ended
+the episode, mean forward speed (m/s) and MCOT+. Episodes that stop walking without falling
+(standing in double support) show as ``stalled``.
+
+Run: ``python benchmarks/sim_to_sim.py [--seconds 15]`` (a few minutes on one core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
+from slippery_biped_env.envs import ENV_ID
+
+FRICTIONS = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)
+GAITS = ("sticky-0.30", "slippery-0.30")
+CONTROLLERS = ("pd", "io")
+PHYSICS = ("hybrid", "mujoco")
+
+
+def episode(physics: str, gait: str, mu: float, controller: str, seconds: float) -> dict:
+    """One zero-residual episode's outcome."""
+    env = gym.make(
+        ENV_ID,
+        physics=physics,
+        gait=gait,
+        friction=mu,
+        reference_controller=controller,
+        max_episode_steps=None,
+    )
+    _, info = env.reset(seed=0)
+    start_x, period = info["x_position"], env.unwrapped.control_period
+    steps, reason, last_step_at = 0, None, 0
+    for k in range(round(seconds / period)):
+        _, _, terminated, _, info = env.step(np.zeros(4))
+        if info["steps_walked"] > steps:
+            steps, last_step_at = info["steps_walked"], k
+        if terminated:
+            reason = info["termination_reason"]
+            break
+    duration = (k + 1) * period
+    env.close()
+    if reason is None and (k - last_step_at) * period > 3.0:
+        reason = "stalled"
+    return {
+        "steps": steps,
+        "slip_mm": 1e3 * info["slip_distance"] / steps if steps else float("nan"),
+        "reason": reason or "-",
+        "speed": (info["x_position"] - start_x) / duration,
+        "mcot": info["mcot_plus"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=15.0, help="simulated s per episode")
+    args = parser.parse_args()
+    print(
+        "| mu | gait | ctrl | steps H / M | slip/step mm H / M | end H / M | speed m/s H / M"
+        " | MCOT+ H / M |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    wall = time.perf_counter()
+    for mu in FRICTIONS:
+        for gait in GAITS:
+            for controller in CONTROLLERS:
+                h, m = (episode(p, gait, mu, controller, args.seconds) for p in PHYSICS)
+                print(
+                    f"| {mu} | {gait} | {controller} | {h['steps']} / {m['steps']}"
+                    f" | {h['slip_mm']:.1f} / {m['slip_mm']:.1f} | {h['reason']} / {m['reason']}"
+                    f" | {h['speed']:.3f} / {m['speed']:.3f} | {h['mcot']:.3f} / {m['mcot']:.3f} |",
+                    flush=True,
+                )
+    print(f"\n{time.perf_counter() - wall:.0f} s wall, {args.seconds:g} s per episode")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,348 @@
+"""MuJoCo's soft contact behind the backend interface (``physics="mujoco"``): the sim-to-sim check.
+
+The same MJCF as the exact simulator (``model/amber3m/amber3m.xml``): the joints make it planar
+(root x, root z, pitch, four hinges), and each shin carries a 1 cm contact sphere whose lowest
+point is the point foot. MuJoCo solves contact as a soft, convex optimisation problem rather than
+the rigid complementarity of the hybrid simulator, so the two agree only as far as the solver
+settings make MuJoCo's contact stiff and its friction sticky. The settings, and why:
+
+* ``timestep`` 0.5 ms: the model's own; the reference controllers run at 1-2 kHz on the robot,
+  and the stiff contact below needs a time constant of at least two steps.
+* ``integrator`` ``implicitfast``: semi-implicit Euler, MuJoCo's choice for contact (RK4, the
+  model's default for smooth flight, costs 4x); it allows ``mj_step1``/``mj_step2``, so the
+  controller acts on the state whose contacts were just found.
+* ``cone`` ``elliptic``: Coulomb's cone is a disc; the pyramidal default approximates it by
+  facets and lets forces outside it.
+* ``impratio`` 50: the friction rows weigh 50x more than the normal ones in the solver's
+  regulariser, so a "sticking" foot creeps far less (from cm/s at 1 to mm/s).
+* ``noslip_iterations`` 20: a post-pass without softness on the friction rows, which removes most
+  of the creep that remains.
+* foot ``solref`` (0.001, 1): a 1 ms time constant (two steps: the stiffest that is stable),
+  critically damped: about 0.2 mm penetration under the robot's weight, no bounce.
+* foot ``solimp`` (0.95, 0.99, 0.001): impedance near 1 from the first millimetre, a hard contact.
+* foot ``condim`` 3: sliding friction only (a point foot has no torsional or rolling friction).
+* floor friction 0: MuJoCo takes the larger coefficient of the two geoms, so the foot's counts.
+* foot ``margin`` = ``gap`` = 1 mm: contacts within 1 mm are reported but exert no force, so a
+  foot that hovers (below) a fraction of a millimetre above the floor still counts as in contact.
+
+Friction: before every ``mj_step`` each foot geom's sliding coefficient is set to the friction
+field's mu under that foot (patches included), so a foot crossing a patch boundary meets its mu
+within one step (0.5 ms).
+
+Control: the reference controller (PD or IO on the gait's virtual constraints) is evaluated at
+every ``mj_step`` from the *same* CasADi expression as inside the hybrid simulator
+(:class:`~slippery_biped_env.control.reference.ReferenceTorque`), IO inverting the stance foot's
+stick dynamics, or its slip dynamics while the stance foot slides, or its flight dynamics while
+it is in the air; the held residual is added and the sum saturated at +-40 N m.
+
+What the env reports:
+
+* contact: a foot is in contact when MuJoCo reports a contact of its sphere with the floor; the
+  stance foot is the last foot to touch down (a touchdown of the swing foot makes it the stance
+  foot: that is a step). A touchdown of the swing foot counts only after it has been off the
+  ground for ``min_swing_s`` (30 ms), so that the old stance foot scuffing the ground as it lifts
+  is not a step back;
+* per-foot mode: ``flight`` without contact, ``slip`` when the foot's horizontal speed exceeds
+  ``slip_speed_mps`` (5 mm/s, above the solver's creep), otherwise ``stick``; the domain is the
+  stance foot's mode, or ``double`` when both feet are in contact;
+* contact forces: MuJoCo's contact force on each foot in world (x, z);
+* work: motor work and W+ from actuator power ``u qd`` at every step; friction work from
+  ``|lambda_x xd_foot|`` of the feet in contact; slip distance from ``|xd_foot|`` of the feet in
+  contact and sliding (creep below the threshold is not counted);
+* ``impact_loss``: NaN after the start. A soft contact has no impact instant: the energy a
+  touchdown costs is dissipated over a few milliseconds by the contact's damping, mixed with
+  friction work and motor work, and cannot be separated from them. The start itself is the exact
+  rigid impact (the hybrid simulator's impact law under the episode's mu, so that both backends
+  start from the same post-impact state), and its loss is reported;
+* faults: ``non_finite`` when the state leaves the finite numbers or MuJoCo warns of a bad
+  acceleration; MuJoCo has no Painleve, Zeno or inconsistent contacts.
+
+## Sim-to-sim comparison
+
+See ``slippery_biped_env/envs/README.md`` (produced by ``benchmarks/sim_to_sim.py``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import mujoco
+import numpy as np
+
+from slippery_biped_env.control.reference import ReferenceTorque
+from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.envs.backend import Snapshot, StepReport
+from slippery_biped_env.envs.hybrid_backend import HybridBackend
+from slippery_biped_env.hybrid import FrictionField
+from slippery_biped_env.hybrid.controller import Controller
+
+__all__ = ["MujocoBackend", "SolverSettings"]
+
+
+class SolverSettings:
+    """MuJoCo's solver settings of the backend (see the module docstring for the reasons)."""
+
+    timestep_s = 5e-4
+    impratio = 50.0
+    noslip_iterations = 20
+    foot_solref = (0.001, 1.0)  # (time constant s, damping ratio)
+    foot_solimp = (0.95, 0.99, 0.001, 0.5, 2.0)
+    #: m/s: above this horizontal speed a foot in contact slides, below it sticks (creep).
+    slip_speed_mps = 5e-3
+    #: s a swing foot must have been in the air before its touchdown is a step.
+    min_swing_s = 0.1
+    #: m: a foot within this distance of the floor is in contact (see "hovering" above).
+    contact_distance_m = 1e-3
+
+
+_TOTALS = ("motor_work", "positive_work", "friction_work", "slip_distance")
+
+
+class MujocoBackend:
+    """MuJoCo's soft contact as a :class:`~slippery_biped_env.envs.backend.PhysicsBackend`."""
+
+    def __init__(
+        self,
+        biped: BipedDynamics,
+        controller: Controller,
+        *,
+        settings: SolverSettings | None = None,
+    ):
+        self.biped = biped
+        self.settings = settings = settings or SolverSettings()
+        model = copy.deepcopy(biped.mjmodel)
+        model.opt.timestep = settings.timestep_s
+        model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        model.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        model.opt.impratio = settings.impratio
+        model.opt.noslip_iterations = settings.noslip_iterations
+        self._floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self._foot_geoms = np.array(
+            [
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot")
+                for leg in biped.leg_names
+            ]
+        )
+        self._foot_sites = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{leg}_foot")
+            for leg in biped.leg_names
+        ]
+        if self._floor < 0 or (self._foot_geoms < 0).any() or min(self._foot_sites) < 0:
+            raise ValueError(
+                "the MuJoCo backend needs a 'floor' geom and '<leg>_foot' geoms and sites"
+            )
+        model.geom_friction[self._floor] = 0.0
+        for geom in self._foot_geoms:
+            model.geom_condim[geom] = 3
+            model.geom_solref[geom] = settings.foot_solref
+            model.geom_solimp[geom] = settings.foot_solimp
+            # Contacts within the margin are reported but, with gap = margin, exert no force:
+            # they let a foot that hovers a fraction of a millimetre count as in contact.
+            model.geom_margin[geom] = model.geom_gap[geom] = settings.contact_distance_m
+        self.model, self.data = model, mujoco.MjData(model)
+        #: Velocity index of each actuator's joint (MuJoCo actuator order).
+        self._actuated_dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
+        self._substeps_per_s = 1.0 / settings.timestep_s
+        self._reference = ReferenceTorque(biped, controller, controller.default_parameters())
+        self._starter = HybridBackend(biped, controller)  # the exact impact law, for starts
+        self._field = FrictionField(1.0)
+        self._limits = biped.torque_limits
+        self._velocity = np.zeros(6)
+        self._force = np.zeros(6)
+        self._begin(np.zeros(biped.n), np.zeros(biped.n), biped.leg_names[0])
+
+    # ----------------------------------------------------------------- accessors
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.data.qpos.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.data.qvel.copy()
+
+    @property
+    def stance_leg(self) -> str:
+        return self.biped.leg_names[self._stance]
+
+    def foot_position(self, leg: str) -> np.ndarray:
+        return self.biped.evaluate(self.q, self.qd).feet[leg].position
+
+    # ----------------------------------------------------------------- the interface
+
+    def set_ground(self, field: FrictionField) -> None:
+        self._field = field
+        self._starter.set_ground(field)
+
+    def start_at_touchdown(
+        self, q: np.ndarray, qd_minus: np.ndarray, stance_leg: str
+    ) -> StepReport:
+        report = self._starter.start_at_touchdown(q, qd_minus, stance_leg)
+        starter = self._starter
+        self._begin(starter.q, starter.qd, starter.stance_leg)
+        return report
+
+    def advance(self, duration_s: float, held_input: np.ndarray) -> StepReport:
+        if not (math.isfinite(duration_s) and duration_s >= 0):
+            raise ValueError(f"duration must be a non-negative number of seconds, not {duration_s}")
+        held = np.asarray(held_input, dtype=float)
+        report = StepReport(impact_loss=math.nan)
+        before = dict(self._totals)
+        for _ in range(max(1, round(duration_s * self._substeps_per_s))):
+            if not self._substep(held, report):
+                report.termination = "non_finite"
+                report.termination_detail = (
+                    f"non_finite at t = {self.data.time:.6f} s: MuJoCo's state or acceleration "
+                    "left the finite numbers"
+                )
+                break
+        for key in _TOTALS:
+            setattr(report, key, self._totals[key] - before[key])
+        return report
+
+    def snapshot(self) -> Snapshot:
+        stance, other = self._stance, 1 - self._stance
+        modes = (self._modes[stance], self._modes[other])
+        domain = "double" if self._contact.all() else modes[0]
+        return Snapshot(
+            q=self.q,
+            qd=self.qd,
+            stance_leg=self.stance_leg,
+            domain=domain,
+            foot_modes=modes,
+            mu=self._field.mu_at(float(self.data.site_xpos[self._foot_sites[stance], 0])),
+            contact_forces=self._forces[[stance, other]].copy(),
+            torque=self._torque.copy(),
+            reference_torque=self._reference_torque.copy(),
+            totals={**self._totals, "impact_loss": math.nan},
+        )
+
+    # ----------------------------------------------------------------- internals
+
+    def _begin(self, q: np.ndarray, qd: np.ndarray, stance_leg: str) -> None:
+        data = self.data
+        mujoco.mj_resetData(self.model, data)
+        data.qpos[:], data.qvel[:] = q, qd
+        mujoco.mj_forward(self.model, data)
+        self._stance = self.biped.leg_names.index(stance_leg)
+        self._contact = np.array([True, True])  # the landing foot down, the other just leaving
+        self._left_ground_s = np.zeros(2)  # when each foot last left the ground
+        self._modes = ["stick", "stick"]
+        self._forces = np.zeros((2, 2))
+        self._torque = np.zeros(len(self._limits))
+        self._reference_torque = np.zeros(len(self._limits))
+        self._totals = dict.fromkeys(_TOTALS, 0.0)
+        self._read_contacts(report=None)
+
+    def _substep(self, held: np.ndarray, report: StepReport) -> bool:
+        """One ``mj_step`` with the controller at its start; False on a non-finite state."""
+        model, data = self.model, self.data
+        for foot, geom in enumerate(self._foot_geoms):  # the friction under each foot
+            model.geom_friction[geom, 0] = self._field.mu_at(
+                float(data.site_xpos[self._foot_sites[foot], 0])
+            )
+        mujoco.mj_step1(model, data)  # kinematics and collisions at the current state
+        foot_speed = self._read_contacts(report)
+        stance = self._stance
+        leg = self.biped.leg_names[stance]
+        labelling = self.biped.labellings[leg]
+        mode = self._modes[stance]
+        mu = float(model.geom_friction[self._foot_geoms[stance], 0])
+        sigma = 1.0 if foot_speed[stance] >= 0 else -1.0
+        reference = self._reference(leg, data.qpos, data.qvel, mu, mode, sigma)
+        limits = self._limits[labelling.actuator_order]
+        self._reference_torque = np.clip(reference, limits[:, 0], limits[:, 1])
+        self._torque = applied = np.clip(reference + held, limits[:, 0], limits[:, 1])
+        data.ctrl[labelling.actuator_order] = applied
+        joint_velocity = data.qvel[self._actuated_dofs]
+        mujoco.mj_step2(model, data)
+        if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+            return False
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            return False
+        dt = model.opt.timestep
+        power = data.ctrl * joint_velocity
+        totals = self._totals
+        totals["motor_work"] += float(power.sum()) * dt
+        totals["positive_work"] += float(np.maximum(power, 0.0).sum()) * dt
+        forces = self._contact_forces()
+        self._forces = forces
+        for foot in range(2):
+            if self._contact[foot]:
+                totals["friction_work"] += abs(forces[foot, 0] * foot_speed[foot]) * dt
+                if self._modes[foot] == "slip":
+                    totals["slip_distance"] += abs(foot_speed[foot]) * dt
+        return True
+
+    def _read_contacts(self, report: StepReport | None) -> np.ndarray:
+        """Contact flags, modes and the stance foot from the current collisions; returns each
+        foot's horizontal velocity (m/s)."""
+        model, data = self.model, self.data
+        contact = np.zeros(2, dtype=bool)
+        for i in range(data.ncon):
+            geoms = (int(data.contact.geom1[i]), int(data.contact.geom2[i]))
+            if self._floor in geoms and data.contact.dist[i] <= self.settings.contact_distance_m:
+                contact |= (self._foot_geoms == geoms[0]) | (self._foot_geoms == geoms[1])
+        speed = np.zeros(2)
+        for foot, site in enumerate(self._foot_sites):
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, site, self._velocity, 0)
+            speed[foot] = self._velocity[3]
+        time = float(data.time)
+        legs = self.biped.leg_names
+        for foot in range(2):
+            if contact[foot] and not self._contact[foot] and report is not None:
+                report.touchdowns += 1
+                swung = time - self._left_ground_s[foot] >= self.settings.min_swing_s
+                if foot != self._stance and swung:
+                    report.steps += 1
+                    report.events.append({"time": time, "edge": f"touchdown:{legs[foot]}"})
+                    self._stance = foot
+                else:
+                    report.events.append({"time": time, "edge": f"contact:{legs[foot]}"})
+            elif self._contact[foot] and not contact[foot]:
+                self._left_ground_s[foot] = time
+                if report is not None:
+                    report.events.append({"time": time, "edge": f"liftoff:{legs[foot]}"})
+        self._contact = contact
+        for foot in range(2):
+            if not contact[foot]:
+                mode = "flight"
+            elif abs(speed[foot]) > self.settings.slip_speed_mps:
+                mode = "slip"
+            else:
+                mode = "stick"
+            if (
+                report is not None
+                and mode != self._modes[foot]
+                and "flight"
+                not in (
+                    mode,
+                    self._modes[foot],
+                )
+            ):
+                report.events.append(
+                    {"time": time, "edge": f"{self._modes[foot]}->{mode}:{legs[foot]}"}
+                )
+            self._modes[foot] = mode
+        return speed
+
+    def _contact_forces(self) -> np.ndarray:
+        """(lambda_x, lambda_z) on each foot from the floor, world frame, N."""
+        model, data = self.model, self.data
+        forces = np.zeros((2, 2))
+        for i in range(data.ncon):
+            geoms = (int(data.contact.geom1[i]), int(data.contact.geom2[i]))
+            if self._floor not in geoms:
+                continue
+            other = geoms[1] if geoms[0] == self._floor else geoms[0]
+            matches = np.flatnonzero(self._foot_geoms == other)
+            if matches.size == 0:
+                continue
+            mujoco.mj_contactForce(model, data, i, self._force)
+            frame = data.contact.frame[i].reshape(3, 3)
+            world = frame.T @ self._force[:3]  # on geom2, from geom1
+            if geoms[0] != self._floor:
+                world = -world
+            forces[matches[0]] += world[[0, 2]]
+        return forces
