@@ -1,11 +1,14 @@
 """Simulated seconds per wall-clock second of SlipperyBiped-v0 against Gymnasium's Walker2d-v5.
 
-``SlipperyBiped-v0`` runs on its defaults (exact hybrid physics, PD reference inside, the slippery
-gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action; Walker2d-v5 with
-random actions. Both run in this process, one after the other, on one core; episodes restart when
-they end. The ratio above 1 means the biped simulates faster than Walker2d. Target: at least 1.
+``SlipperyBiped-v0`` runs on each physics backend (the exact hybrid simulator, the default, and
+MuJoCo's soft contact, ``physics="mujoco"``), otherwise on its defaults (PD reference inside, the
+slippery gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action;
+Walker2d-v5 with random actions. All run in this process, one after the other, on one core;
+episodes restart when they end. The ratio above 1 means the biped simulates faster than Walker2d.
+Target: at least 1 for the exact backend (MuJoCo's steps the controller in Python at every 0.5 ms
+``mj_step``, so it is slower).
 
-Run: ``python benchmarks/bench_env.py [--seconds 20]``.
+Run: ``PYTHONPATH=. python benchmarks/bench_env.py [--seconds 20]``.
 """
 
 from __future__ import annotations
@@ -44,14 +47,22 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0, help="wall time per environment")
     args = parser.parse_args()
     biped, biped_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True)
+    mujoco, mujoco_episodes = rate(
+        "SlipperyBiped-v0", args.seconds, zero_action=True, physics="mujoco"
+    )
     walker, walker_episodes = rate("Walker2d-v5", args.seconds, zero_action=False)
     print(
         f"SlipperyBiped-v0 (defaults, zero residual): {biped:7.1f} sim-s/s ({biped_episodes} ep.)"
     )
     print(
+        f"SlipperyBiped-v0 physics='mujoco':          {mujoco:7.1f} sim-s/s ({mujoco_episodes} ep.)"
+    )
+    print(
         f"Walker2d-v5 (random actions):               {walker:7.1f} sim-s/s ({walker_episodes} ep.)"
     )
-    print(f"ratio SlipperyBiped-v0 / Walker2d-v5: {biped / walker:.2f}")
+    print(
+        f"ratio SlipperyBiped-v0 / Walker2d-v5: {biped / walker:.2f}, mujoco {mujoco / walker:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -6,12 +6,13 @@ printed as a markdown table: steps walked, stance slip per step (mm), the fall o
 the episode, mean forward speed (m/s) and MCOT+. Episodes that stop walking without falling
 (standing in double support) show as ``stalled``.
 
-Run: ``python benchmarks/sim_to_sim.py [--seconds 15]`` (a few minutes on one core).
+Run: ``PYTHONPATH=. python benchmarks/sim_to_sim.py [--seconds 15]`` (a few minutes on one core).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import gymnasium as gym
@@ -36,7 +37,16 @@ def episode(physics: str, gait: str, mu: float, controller: str, seconds: float)
         reference_controller=controller,
         max_episode_steps=None,
     )
-    _, info = env.reset(seed=0)
+    try:
+        _, info = env.reset(seed=0)
+    except RuntimeError:  # the gait's start has no consistent impact on this ground
+        return {
+            "steps": 0,
+            "slip_mm": math.nan,
+            "reason": "no start",
+            "speed": math.nan,
+            "mcot": math.nan,
+        }
     start_x, period = info["x_position"], env.unwrapped.control_period
     steps, reason, last_step_at = 0, None, 0
     for k in range(round(seconds / period)):

@@ -35,6 +35,13 @@ every ``mj_step`` from the *same* CasADi expression as inside the hybrid simulat
 stick dynamics, or its slip dynamics while the stance foot slides, or its flight dynamics while
 it is in the air; the held residual is added and the sum saturated at +-40 N m.
 
+Hovering: MuJoCo's convex contact model couples the normal and tangential velocities of a
+sliding contact (its friction cone is imposed on velocities, as in Anitescu's relaxation), so a
+foot that slides at speed v separates from the floor at about mu v. On lubricated ground a sliding
+stance foot therefore skims in and out of contact every few milliseconds, a fraction of a
+millimetre up; the rigid model keeps it on the ground. The contact margin and the minimum swing
+time below keep this from being read as liftoffs and steps.
+
 What the env reports:
 
 * contact: a foot is in contact when MuJoCo reports a contact of its sphere with the floor; the
