@@ -66,7 +66,9 @@ What the env reports:
 
 ## Sim-to-sim comparison
 
-See ``slippery_biped_env/envs/README.md`` (produced by ``benchmarks/sim_to_sim.py``).
+The table (slip per step, falls, speed and MCOT+ of both reference gaits under PD and IO, mu
+from 0.05 to 1) with where the backends agree and why they differ is in
+``slippery_biped_env/envs/README.md``, produced by ``benchmarks/sim_to_sim.py``.
 """
 
 from __future__ import annotations

@@ -183,7 +183,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``render_mode`` | ``None`` | ``"human"`` or ``"rgb_array"`` (MuJoCo) |
     | ``width``, ``height`` | ``480, 360`` | rendered image size, pixels (rgb_array: at most the
     model's framebuffer, 1280 x 960) |
-    | ``physics`` | ``"hybrid"`` | the exact hybrid simulator (the MuJoCo backend comes later) |
+    | ``physics`` | ``"hybrid"`` | ``"hybrid"`` (exact) or ``"mujoco"`` (soft contact, for
+    sim-to-sim; ``impact_loss`` NaN; see :mod:`slippery_biped_env.envs.mujoco_backend`) |
 
     ## Version History
     - v1: the reward tracks the gait's nominal speed (``reward_speed_tracking``, weight 1)
