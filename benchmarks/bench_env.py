@@ -1,16 +1,19 @@
 """Simulated seconds per wall-clock second of SlipperyBiped-v0 against Gymnasium's Walker2d-v5.
 
-``SlipperyBiped-v0`` runs on its defaults (exact hybrid physics, PD reference inside, the slippery
-gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action; Walker2d-v5 with
-random actions. Both run in this process, one after the other, on one core; episodes restart when
-they end. The ratio above 1 means the biped simulates faster than Walker2d. Target: at least 1.
+``SlipperyBiped-v0`` runs on each physics backend (the exact hybrid simulator, the default, and
+MuJoCo's soft contact, ``physics="mujoco"``), otherwise on its defaults (PD reference inside, the
+slippery gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action;
+Walker2d-v5 with random actions. All run in this process, one after the other, on one core;
+episodes restart when they end. The ratio above 1 means the biped simulates faster than Walker2d.
+Target: at least 1 for the exact backend (MuJoCo's steps the controller in Python at every 0.5 ms
+``mj_step``, so it is slower).
 
 A second line runs the env on ice (``friction=0.05``), where the reference ends up standing in
 double support (both feet on the ground, the two-contact Coulomb problem solved at every stage),
 so double-support stepping is reported beside single support; a third on dry ground
 (``friction=1.0``: single support only, the walking hot path).
 
-Run: ``python benchmarks/bench_env.py [--seconds 20]``.
+Run: ``PYTHONPATH=. python benchmarks/bench_env.py [--seconds 20]``.
 """
 
 from __future__ import annotations
@@ -51,11 +54,15 @@ def main() -> None:
     biped, biped_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True)
     dry, dry_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True, friction=1.0)
     ice, ice_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True, friction=0.05)
+    mujoco, mujoco_episodes = rate(
+        "SlipperyBiped-v0", args.seconds, zero_action=True, physics="mujoco"
+    )
     walker, walker_episodes = rate("Walker2d-v5", args.seconds, zero_action=False)
     rows = [
         ("SlipperyBiped-v0 (defaults, zero residual)", biped, biped_episodes),
         ("SlipperyBiped-v0 (mu = 1.0: single support)", dry, dry_episodes),
         ("SlipperyBiped-v0 (mu = 0.05: double support)", ice, ice_episodes),
+        ("SlipperyBiped-v0 physics='mujoco'", mujoco, mujoco_episodes),
         ("Walker2d-v5 (random actions)", walker, walker_episodes),
     ]
     for name, value, episodes in rows:
