@@ -1,8 +1,13 @@
-"""Walking metrics of the paper, in one place: positive power and MCOT+.
+"""Walking metrics of the paper, in one place: positive power, MCOT+, and what counts as walking.
 
 ``P+ = sum_k max(u_k qd_k, 0)`` over the actuated joints (the motors cannot regenerate, so only
 positive power costs), and ``MCOT+ = mean(P+) / (m g v)``, equivalently the positive motor work
-divided by weight times distance walked (paper eq. for MCOT+).
+divided by weight times distance walked (paper eq. for MCOT+). MCOT+ is undefined without forward
+progress: a robot that marches in place or backwards gets NaN, never a perfect 0.
+
+A run *walks* when it survives (no fall, no physics fault) with a mean forward speed of at least
+:data:`WALKING_SPEED_FRACTION` of its gait's nominal speed: a robot that stays up but shuffles or
+drifts backwards does not walk.
 """
 
 from __future__ import annotations
@@ -12,7 +17,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["mcot_plus", "positive_power"]
+__all__ = ["WALKING_SPEED_FRACTION", "mcot_plus", "positive_power", "walks"]
+
+#: A surviving run walks when its mean forward speed is at least this fraction of the nominal one.
+WALKING_SPEED_FRACTION = 0.5
 
 
 def positive_power(torque: Any, joint_velocity: Any) -> Any:
@@ -26,7 +34,13 @@ def positive_power(torque: Any, joint_velocity: Any) -> Any:
 def mcot_plus(
     positive_work_j: float, mass_kg: float, gravity_mps2: float, distance_m: float
 ) -> float:
-    """Positive mechanical cost of transport; 0.0 until some distance (1 mm) has been walked."""
-    if distance_m <= 1e-3:
-        return 0.0
+    """Positive mechanical cost of transport; NaN unless the distance walked is positive."""
+    if not distance_m > 0:  # also NaN for a NaN distance
+        return float("nan")
     return positive_work_j / (mass_kg * gravity_mps2 * distance_m)
+
+
+def walks(survived: bool, mean_speed_mps: float, nominal_speed_mps: float) -> bool:
+    """Whether a run walked: it survived and kept up at least half the nominal speed (see the
+    module docstring). NaN speeds do not walk."""
+    return bool(survived) and mean_speed_mps >= WALKING_SPEED_FRACTION * nominal_speed_mps

@@ -120,7 +120,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     zeros in torque mode), ``motor_work``, ``positive_work``, ``friction_work``, ``impact_loss``
     (J, this period), ``energy`` (kinetic + potential now, J), ``slip_distance`` (m, this
     episode), ``steps_walked`` (touchdowns that swap the stance leg), ``mcot_plus`` (episode so
-    far), ``termination_reason`` (None or a name below), and the ``reward_*`` terms.
+    far; NaN until the hip has moved forward), ``termination_reason`` (None or a name below), and
+    the ``reward_*`` terms. The state itself is ``env.unwrapped.qpos`` and ``qvel`` (MuJoCo dof
+    order), for plots and offline rendering.
 
     ## Starting State
     The gait's state just before a touchdown, its joint angles and velocities perturbed uniformly
@@ -342,6 +344,21 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         sim = self._physics.sim
         slipping = sim.foot_position(sim.stance_leg) if sim.domain.kind == "slip" else None
         return self._renderer.render(sim.q, self._patches, slipping)
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """Generalised coordinates now, in MuJoCo's dof order (a copy; pose ``mjmodel`` with it)."""
+        return np.array(self._physics.sim.q, dtype=np.float64)
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """Generalised velocities now, in MuJoCo's dof order (a copy)."""
+        return np.array(self._physics.sim.qd, dtype=np.float64)
+
+    @property
+    def mjmodel(self):
+        """The robot's compiled MuJoCo model (the one source of its geometry; do not modify)."""
+        return self._physics.biped.mjmodel
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -76,6 +76,20 @@ def test_observations_do_not_alias_internal_buffers(env):
     assert np.all(np.abs(following) < 1e5)
 
 
+def test_state_accessors_are_copies_in_mujoco_order(env):
+    _, info = env.reset(seed=5)
+    assert np.isnan(info["mcot_plus"])  # nothing walked yet: undefined, not a perfect 0
+    qpos, qvel = env.unwrapped.qpos, env.unwrapped.qvel
+    model = env.unwrapped.mjmodel
+    assert qpos.shape == (model.nq,) and qvel.shape == (model.nv,)
+    assert qpos[0] == pytest.approx(info["x_position"])  # the root frame is the hip
+    qpos[:] = 1e6
+    assert np.all(np.abs(env.unwrapped.qpos) < 10)
+    _, _, _, _, info = env.step(np.zeros(4))
+    assert env.unwrapped.qpos[0] == pytest.approx(info["x_position"])
+    assert env.unwrapped.qvel[0] == pytest.approx(info["x_velocity"])
+
+
 def test_reset_noise_randomises_the_start():
     quiet = gym.make("SlipperyBiped-v0", reset_noise_scale=0.0, friction=1.0)
     noisy = gym.make("SlipperyBiped-v0", reset_noise_scale=0.01, friction=1.0)
