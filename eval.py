@@ -1,0 +1,16 @@
+"""Evaluate the reference controllers and the shipped agents of SlipperyBiped-v0: falls and MCOT+
+across friction and speed, the paper's claims reproduced, tables, figures (``--help`` for all).
+
+    python eval.py              # the default sweep, into runs/eval-<timestamp>
+    python eval.py --quick      # a small one
+    python eval.py --resume runs/eval-20261214-120000   # finish an interrupted run
+
+The harness is the ``evaluation`` package; this script is its command line.
+"""
+
+import sys
+
+from evaluation.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())

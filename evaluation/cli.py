@@ -1,0 +1,305 @@
+"""The command line of ``eval.py``: arguments, presets, and clear errors before any work.
+
+Defaults (``python eval.py``): the reference sticky and slippery gaits at the paper's four speeds
+under PD and IO, every shipped agent on its own gait, frictions 0.05-1.0 (9 values), 5 seeds,
+30 s episodes. ``--quick``: the 0.30 m/s gaits only and 2 seeds. Any grid argument given
+explicitly overrides the preset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from datetime import datetime
+from pathlib import Path
+
+__all__ = ["DEFAULT", "QUICK", "build_parser", "main"]
+
+#: The default sweep's grid (``None``: every gait of the references' families at the paper's
+#: speeds, every agent).
+DEFAULT = {
+    "mu": (0.05, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0),
+    "seeds": 5,
+    "gaits": None,
+    "controllers": ("pd", "io"),
+    "episode_seconds": 30.0,
+    "transient_seconds": 5.0,
+}
+QUICK = DEFAULT | {"seeds": 2, "gaits": ("sticky-0.30", "slippery-0.30")}
+
+_EPILOG = """\
+Measured on this project's 2-core machine (episodes cost 0.02-1 s of CPU each; a surviving 30 s
+episode about 0.3-0.5 s, an agent's episode more): the default run about {default} and --quick
+about {quick}, including the paper reproduction and the figures; on a loaded machine up to twice
+that. --video adds about a minute (software rendering), --save-dataset about half a minute.
+
+Run folder (--out): sweep.json, results.csv (one row per episode), summary.json, report.md,
+reproduction.md/.json, figures/*.png, and video.mp4 / datasets/ when asked. Every file is written
+atomically. Rerunning the same sweep into the same folder (or --resume FOLDER) runs only the
+episodes results.csv lacks.
+"""
+#: Wall times measured for the epilog (see the project's README for the conditions).
+MEASURED = {"default": "6 minutes", "quick": "1.5 minutes"}
+
+
+def _floats(text: str) -> list[float]:
+    values = []
+    for token in text.replace(",", " ").split():
+        try:
+            values.append(float(token))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{token!r} is not a number") from None
+    if not values:
+        raise argparse.ArgumentTypeError("no friction values")
+    return values
+
+
+def _names(text: str) -> list[str]:
+    names = [t for t in text.replace(",", " ").split() if t]
+    if not names:
+        raise argparse.ArgumentTypeError("no names")
+    return names
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python eval.py",
+        description="Evaluate the reference HZD controllers and the shipped residual-RL agents "
+        "of SlipperyBiped-v0 on falls and MCOT+ across friction and speed, and reproduce the "
+        "paper's claims: results table, report with tables, figures, optional video and "
+        "Minari datasets.",
+        epilog=_EPILOG.format(**MEASURED),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    grid = parser.add_argument_group("the sweep (defaults: see --quick and the description)")
+    grid.add_argument(
+        "--quick", action="store_true", help="a small sweep: the 0.30 m/s gaits only, 2 seeds"
+    )
+    grid.add_argument(
+        "--agents",
+        type=_names,
+        default=None,
+        metavar="NAMES",
+        help="comma-separated agents (default: every one; see --list-agents)",
+    )
+    grid.add_argument(
+        "--controllers",
+        type=_names,
+        default=None,
+        metavar="NAMES",
+        help="reference controllers, from pd, io (default: pd,io); shipped agents keep their own",
+    )
+    grid.add_argument(
+        "--gaits",
+        type=_names,
+        default=None,
+        metavar="NAMES",
+        help="gaits the references run, names or files (default: sticky-* and "
+        "slippery-* at 0.26, 0.30, 0.38, 0.42 m/s); shipped agents keep their own",
+    )
+    grid.add_argument(
+        "--mu",
+        type=_floats,
+        default=None,
+        metavar="LIST",
+        help="comma-separated friction grid (default: 0.05,0.08,0.1,0.12,0.15,0.2,0.3,0.5,1.0)",
+    )
+    grid.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        metavar="N",
+        help="seeds per configuration, counted from --first-seed (default: 5; quick: 2)",
+    )
+    grid.add_argument("--first-seed", type=int, default=0, metavar="S", help="first seed")
+    grid.add_argument(
+        "--episode-seconds",
+        type=float,
+        default=None,
+        metavar="S",
+        help="episode length in simulated seconds (default: 30, 3000 env steps)",
+    )
+    grid.add_argument(
+        "--transient-seconds",
+        type=float,
+        default=None,
+        metavar="S",
+        help="start of each episode left out of MCOT+ and slip (default: 5)",
+    )
+    run = parser.add_argument_group("running")
+    run.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="FOLDER",
+        help="run folder (default: runs/eval-<timestamp>)",
+    )
+    run.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="FOLDER",
+        help="finish the sweep saved in FOLDER (its grid; no grid arguments)",
+    )
+    run.add_argument(
+        "--overwrite", action="store_true", help="discard results of a different sweep in --out"
+    )
+    run.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="local processes (default) or Ray tasks",
+    )
+    run.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster address (with --executor ray; default: start Ray locally)",
+    )
+    run.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help=f"parallel workers (default: the CPU count, {os.cpu_count()})",
+    )
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--no-report",
+        action="store_true",
+        help="only results.csv: no reproduction, figures, summary or report",
+    )
+    outputs = parser.add_argument_group("extra outputs")
+    outputs.add_argument(
+        "--video",
+        action="store_true",
+        help="also write video.mp4 (MuJoCo-rendered; needs the video extra)",
+    )
+    outputs.add_argument(
+        "--save-dataset",
+        action="store_true",
+        help="also write Minari datasets of the reference rollouts (needs the minari extra)",
+    )
+    outputs.add_argument(
+        "--dataset-episodes",
+        type=int,
+        default=18,
+        metavar="N",
+        help="episodes per dataset, friction cycling through the grid",
+    )
+    parser.add_argument("--list-agents", action="store_true", help="list the agents and exit")
+    return parser
+
+
+def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser):
+    from evaluation.policies import available_agents
+    from evaluation.sweep import Sweep
+    from slippery_biped_env.gait.library import FAMILIES, PAPER_SPEEDS_MPS
+
+    preset = QUICK if args.quick else DEFAULT
+    seeds = preset["seeds"] if args.seeds is None else args.seeds
+    if seeds < 1:
+        parser.error(f"--seeds must be at least 1, not {seeds}")
+    if args.first_seed < 0:
+        parser.error(f"--first-seed must be non-negative, not {args.first_seed}")
+    gaits = args.gaits or preset["gaits"]
+    if gaits is None:
+        gaits = [f"{family}-{speed:.2f}" for family in FAMILIES for speed in PAPER_SPEEDS_MPS]
+    agents = args.agents or [c.name for c in available_agents()]
+    return Sweep(
+        agents=tuple(agents),
+        controllers=tuple(args.controllers or preset["controllers"]),
+        gaits=tuple(gaits),
+        mu_grid=tuple(args.mu or preset["mu"]),
+        seeds=tuple(range(args.first_seed, args.first_seed + seeds)),
+        episode_seconds=preset["episode_seconds"]
+        if args.episode_seconds is None
+        else args.episode_seconds,
+        transient_seconds=preset["transient_seconds"]
+        if args.transient_seconds is None
+        else args.transient_seconds,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # headless: MuJoCo renders offscreen through EGL
+
+    import json
+
+    from evaluation.harness import RunOptions, evaluate
+    from evaluation.policies import available_agents
+    from evaluation.sweep import Sweep
+
+    out: Path | None = None
+    if args.list_agents:
+        for candidate in available_agents():
+            kind = "reference" if candidate.reference else f"shipped ({candidate.checkpoint})"
+            print(f"{candidate.name}\t{kind}")
+        return 0
+    try:
+        if args.resume is not None:
+            grid_given = (
+                [
+                    name
+                    for name in (
+                        "agents",
+                        "controllers",
+                        "gaits",
+                        "mu",
+                        "seeds",
+                        "episode_seconds",
+                        "transient_seconds",
+                    )
+                    if getattr(args, name) is not None
+                ]
+                + (["quick"] if args.quick else [])
+                + (["out"] if args.out else [])
+            )
+            if grid_given:
+                flag = grid_given[0].replace("_", "-")
+                parser.error(f"--resume takes the sweep from its folder; drop --{flag}")
+            saved = args.resume / "sweep.json"
+            if not saved.is_file():
+                raise ValueError(f"--resume {args.resume}: no sweep.json there")
+            try:
+                sweep = Sweep.from_dict(json.loads(saved.read_text()))
+            except (TypeError, json.JSONDecodeError) as error:
+                raise ValueError(
+                    f"--resume {args.resume}: sweep.json is not valid ({error})"
+                ) from None
+            out = args.resume
+        else:
+            sweep = _sweep(args, parser)
+            out = args.out or Path("runs") / f"eval-{datetime.now():%Y%m%d-%H%M%S}"
+        options = RunOptions(
+            out=out,
+            executor=args.executor,
+            address=args.address,
+            workers=args.workers,
+            progress=not args.no_progress,
+            report=not args.no_report,
+            video=args.video,
+            dataset=args.save_dataset,
+            dataset_episodes=args.dataset_episodes,
+            overwrite=args.overwrite,
+        )
+        outcome = evaluate(sweep, options)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: finished episodes are saved in {out}/results.csv; "
+            f"finish with: python eval.py --resume {out}",
+            file=sys.stderr,
+        )
+        return 130
+    walked = sum(r.walked for r in outcome.results)
+    print(f"{len(outcome.results)} episodes ({outcome.ran} run now), {walked} walked")
+    for name in ("report", "results", "summary"):
+        if name in outcome.files:
+            print(f"{name}: {outcome.out / outcome.files[name]}")
+    return 0

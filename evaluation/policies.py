@@ -1,0 +1,152 @@
+"""What the harness evaluates: the two reference controllers and the shipped agents, by name.
+
+The references are the env itself with a zero residual: ``reference-sticky`` runs the sticky
+gaits, ``reference-slippery`` the slippery ones, each under the PD and the IO-linearising
+controller. Shipped agents come from :func:`agents.shipped_agents` (imported lazily: without the
+``agents`` package or its checkpoints the list is empty and the harness runs the references
+alone); each is evaluated in the env it was trained in, only the friction changes.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
+from slippery_biped_env.gait.library import FAMILIES
+
+__all__ = [
+    "REFERENCE_AGENTS",
+    "REFERENCE_CONTROLLERS",
+    "Candidate",
+    "Policy",
+    "ZeroResidualPolicy",
+    "available_agents",
+    "load_policy",
+    "resolve_agents",
+]
+
+#: The reference agents, one per gait family; the family is the part after the dash.
+REFERENCE_AGENTS = tuple(f"reference-{family}" for family in FAMILIES)
+#: Controllers the references run under (the env's ``reference_controller``).
+REFERENCE_CONTROLLERS = ("pd", "io")
+_ENV_DEFAULTS = {
+    name: parameter.default
+    for name, parameter in inspect.signature(SlipperyBipedEnv.__init__).parameters.items()
+    if parameter.default is not inspect.Parameter.empty
+}
+
+
+class Policy(Protocol):
+    """The stable-baselines3 ``predict`` signature, which every evaluated policy offers."""
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]: ...
+
+
+class ZeroResidualPolicy:
+    """Zero residual: the env's reference controller alone. Used only when the ``agents``
+    package (whose :class:`ReferencePolicy` is the same thing) is not installed."""
+
+    def __init__(self, action_space: Any):
+        self._zeros = np.zeros(action_space.shape, dtype=action_space.dtype)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self._zeros.copy(), state
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """An evaluable agent: its name, whether it is a reference, and how its env is made.
+
+    ``env_kwargs`` are the ``gym.make`` keyword arguments the agent runs with, less ``friction``
+    (the sweep sets it) and, for the references, less ``gait`` and ``reference_controller``
+    (the sweep varies them).
+    """
+
+    name: str
+    reference: bool
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    checkpoint: Path | None = None
+
+    @property
+    def family(self) -> str | None:
+        """The gait family of a reference (``sticky`` or ``slippery``)."""
+        return self.name.split("-", 1)[1] if self.reference else None
+
+    @property
+    def gait(self) -> str:
+        """A shipped agent's own gait."""
+        return str(self.env_kwargs.get("gait", _ENV_DEFAULTS["gait"]))
+
+    @property
+    def controller(self) -> str:
+        """A shipped agent's reference controller (``none`` when it commands torque alone)."""
+        if self.env_kwargs.get("action_mode", _ENV_DEFAULTS["action_mode"]) == "torque":
+            return "none"
+        return str(
+            self.env_kwargs.get("reference_controller", _ENV_DEFAULTS["reference_controller"])
+        )
+
+
+def _shipped() -> list[Any]:
+    """The ``agents`` package's shipped agents, or none when it (or its list) is not there."""
+    try:
+        from agents import shipped_agents
+    except ImportError:
+        return []
+    return list(shipped_agents())
+
+
+def available_agents() -> list[Candidate]:
+    """The references, then every shipped agent."""
+    candidates = [Candidate(name, reference=True) for name in REFERENCE_AGENTS]
+    for agent in _shipped():
+        kwargs = {k: v for k, v in dict(agent.env_kwargs).items() if k != "friction"}
+        candidates.append(Candidate(agent.name, False, kwargs, Path(agent.path)))
+    return candidates
+
+
+def resolve_agents(names: list[str] | None) -> list[Candidate]:
+    """The candidates of these names (all when None), checked before any work starts.
+
+    Raises ValueError naming an unknown agent, a duplicate, or a shipped agent whose checkpoint
+    file is missing.
+    """
+    known = {c.name: c for c in available_agents()}
+    if names is None:
+        names = list(known)
+    if len(set(names)) != len(names):
+        raise ValueError(f"--agents names an agent twice: {', '.join(names)}")
+    chosen = []
+    for name in names:
+        if name not in known:
+            raise ValueError(f"unknown agent {name!r}: choose from {', '.join(known)}")
+        candidate = known[name]
+        if candidate.checkpoint is not None and not candidate.checkpoint.exists():
+            raise ValueError(f"agent {name!r}: checkpoint {candidate.checkpoint} is missing")
+        chosen.append(candidate)
+    return chosen
+
+
+def load_policy(agent: str, action_space: Any) -> Policy:
+    """The policy of ``agent``, ready to ``predict`` (runs inside the worker processes)."""
+    if agent in REFERENCE_AGENTS:
+        try:
+            from agents import ReferencePolicy
+        except ImportError:
+            return ZeroResidualPolicy(action_space)
+        return ReferencePolicy(action_space)
+    for shipped in _shipped():
+        if shipped.name == agent:
+            return shipped.load()
+    raise ValueError(f"unknown agent {agent!r}")

@@ -1,0 +1,139 @@
+"""One episode in, one result row out; and the per-process caches that make that cheap.
+
+The env compiles its physics to C on first construction (cached on disk), and building one still
+costs a few tenths of a second, so each worker process keeps the envs and policies it has built
+and reuses them, resetting with the episode's seed and friction
+(``reset(seed=..., options={"friction": mu})``). Everything an episode measures comes from the
+env's public API: ``gym.make`` keyword arguments, observations and ``info`` keys.
+
+Steady window: MCOT+ and slip per step are taken from ``transient_seconds`` after the start to the
+episode's end (the start's transient left out, as the paper reports its steady state); walking,
+distance and mean speed are over the whole episode.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import slippery_biped_env  # noqa: F401  (registers the env)
+from evaluation.policies import Policy, load_policy
+from evaluation.results import TIME_LIMIT, EpisodeResult
+from evaluation.sweep import EpisodeSpec
+from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.metrics import mcot_plus, walks
+
+__all__ = ["NO_CONSISTENT_START", "make_env", "run_chunk", "run_episode"]
+
+#: ``termination_reason`` of an episode whose start the env could not make consistent with mu.
+NO_CONSISTENT_START = "no_consistent_start"
+_CACHE_SIZE = 24  # envs kept per worker process (the default sweep has 16 reference configs)
+_envs: OrderedDict[tuple[Any, ...], gym.Env] = OrderedDict()
+_policies: dict[tuple[str, tuple[Any, ...]], Policy] = {}
+
+
+def make_env(kwargs: dict[str, Any], episode_seconds: float, **extra: Any) -> gym.Env:
+    """``SlipperyBiped-v0`` with these keyword arguments, truncated after ``episode_seconds``."""
+    period = float(kwargs.get("control_period", 0.01))
+    steps = max(1, round(episode_seconds / period))
+    return gym.make(ENV_ID, max_episode_steps=steps, disable_env_checker=True, **kwargs, **extra)
+
+
+def _cached(spec: EpisodeSpec, episode_seconds: float) -> tuple[gym.Env, Policy]:
+    key = (spec.env_kwargs, episode_seconds)
+    env = _envs.pop(key, None)
+    if env is None:
+        env = make_env(dict(spec.env_kwargs), episode_seconds)
+        while len(_envs) >= _CACHE_SIZE:
+            _envs.popitem(last=False)[1].close()
+    _envs[key] = env  # most recently used last
+    policy_key = (spec.agent, spec.env_kwargs)
+    if policy_key not in _policies:
+        _policies[policy_key] = load_policy(spec.agent, env.action_space)
+    return env, _policies[policy_key]
+
+
+def run_episode(
+    env: gym.Env, policy: Policy, spec: EpisodeSpec, transient_seconds: float
+) -> EpisodeResult:
+    """Run one episode of ``spec`` in ``env`` (made for it) and measure it."""
+    started = time.perf_counter()
+    kwargs = dict(spec.env_kwargs)
+    base = env.unwrapped
+    period = float(base.control_period)
+    transient_steps = round(transient_seconds / period)
+    gait = base.gait
+    mass_kg, gravity = gait.analysis["total_mass_kg"], gait.analysis["gravity_mps2"]
+
+    def row(reason: str, steps: int, distance: float, mcot: float, slip: float) -> EpisodeResult:
+        survived = reason == TIME_LIMIT
+        speed = distance / (steps * period) if steps else math.nan
+        return EpisodeResult(
+            agent=spec.agent,
+            controller=spec.controller,
+            gait=spec.gait,
+            physics=str(kwargs.get("physics", "hybrid")),
+            mu=spec.mu,
+            speed_mps=spec.speed_mps,
+            seed=spec.seed,
+            walked=walks(survived, speed, spec.speed_mps),
+            fell=reason in FALL_REASONS,
+            termination_reason=reason,
+            steps_walked=walked_steps,
+            distance_m=distance,
+            mean_speed_mps=speed,
+            mcot_plus=mcot,
+            slip_per_step_m=slip,
+            wall_time_s=time.perf_counter() - started,
+        )
+
+    walked_steps = 0
+    try:
+        observation, info = env.reset(seed=spec.seed, options={"friction": spec.mu})
+    except RuntimeError:  # the env found no start consistent with this friction
+        return row(NO_CONSISTENT_START, 0, 0.0, math.nan, math.nan)
+    start_x = info["x_position"]
+    window = (start_x, info["slip_distance"], 0)  # hip x, slip, steps at the window's start
+    steady_work_j = 0.0
+    state, episode_start = None, np.ones((1,), dtype=bool)
+    steps, reason = 0, TIME_LIMIT
+    while True:
+        action, state = policy.predict(
+            observation, state=state, episode_start=episode_start, deterministic=True
+        )
+        episode_start = np.zeros((1,), dtype=bool)
+        observation, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        walked_steps = info["steps_walked"]
+        if steps > transient_steps:
+            steady_work_j += info["positive_work"]
+        elif steps == transient_steps:
+            window = (info["x_position"], info["slip_distance"], walked_steps)
+        if terminated:
+            reason = str(info["termination_reason"])
+            break
+        if truncated:
+            break
+    distance = info["x_position"] - start_x
+    if steps <= transient_steps:  # ended inside the transient: no steady window
+        mcot, slip = math.nan, math.nan
+    else:
+        mcot = mcot_plus(steady_work_j, mass_kg, gravity, info["x_position"] - window[0])
+        window_steps = walked_steps - window[2]
+        slip = (info["slip_distance"] - window[1]) / window_steps if window_steps else math.nan
+    return row(reason, steps, distance, mcot, slip)
+
+
+def run_chunk(specs: list[EpisodeSpec], episode_seconds: float, transient_seconds: float):
+    """Run these episodes in this process (the unit of work of every executor)."""
+    results = []
+    for spec in specs:
+        env, policy = _cached(spec, episode_seconds)
+        results.append(run_episode(env, policy, spec, transient_seconds))
+    return results

@@ -1,0 +1,161 @@
+"""The sweep: a grid of agent x controller x gait x friction x seed, expanded into episodes.
+
+A :class:`Sweep` is plain data (it is saved as ``sweep.json`` in the run folder, which is how a
+rerun knows what is missing); :meth:`Sweep.episodes` expands it against the resolved agents. The
+references run every gait of their family in the sweep under every controller of the sweep;
+each shipped agent runs its own gait and controller, the ones it was trained with. Every episode
+has the same friction grid and seeds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from evaluation.policies import REFERENCE_CONTROLLERS, Candidate
+from slippery_biped_env.gait.library import load_gait
+
+__all__ = ["EpisodeSpec", "Sweep", "frozen_kwargs"]
+
+
+def frozen_kwargs(kwargs: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """Keyword arguments as a sorted tuple of pairs (lists become tuples): hashable, comparable."""
+
+    def freeze(value: Any) -> Any:
+        if isinstance(value, (list, tuple)):
+            return tuple(freeze(v) for v in value)
+        return value
+
+    return tuple(sorted((k, freeze(v)) for k, v in kwargs.items()))
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode to run: who, on which gait and ground, from which seed, in which env."""
+
+    agent: str
+    controller: str
+    gait: str
+    mu: float
+    seed: int
+    speed_mps: float  # the gait's nominal speed
+    env_kwargs: tuple[tuple[str, Any], ...]  # gym.make keyword arguments, less friction
+
+    @property
+    def key(self) -> tuple[str, str, str, float, int]:
+        """What identifies the episode (the same as :attr:`EpisodeResult.key`)."""
+        return (self.agent, self.controller, self.gait, self.mu, self.seed)
+
+    @property
+    def config(self) -> tuple[Any, ...]:
+        """Episodes of one config differ only by seed: one chunk of work."""
+        return (self.agent, self.mu, self.env_kwargs)
+
+    def make_kwargs(self) -> dict[str, Any]:
+        """``gym.make`` keyword arguments of an env fixed to this episode's friction."""
+        return {**dict(self.env_kwargs), "friction": self.mu}
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """The grid, and the episode settings every episode shares.
+
+    ``transient_seconds``: the start of each episode left out of MCOT+ and slip per step, which
+    are taken over the steady window from there to the episode's end.
+    """
+
+    agents: tuple[str, ...]
+    controllers: tuple[str, ...]
+    gaits: tuple[str, ...]
+    mu_grid: tuple[float, ...]
+    seeds: tuple[int, ...]
+    episode_seconds: float = 30.0
+    transient_seconds: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not self.agents:
+            raise ValueError("--agents: no agent to evaluate")
+        for name, values in (("--controllers", self.controllers), ("--gaits", self.gaits)):
+            if not values:
+                raise ValueError(f"{name} is empty")
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name} repeats a value: {', '.join(values)}")
+        for controller in self.controllers:
+            if controller not in REFERENCE_CONTROLLERS:
+                raise ValueError(
+                    f"--controllers: unknown controller {controller!r}: "
+                    f"choose from {', '.join(REFERENCE_CONTROLLERS)}"
+                )
+        if not self.mu_grid:
+            raise ValueError("--mu: the friction grid is empty")
+        for mu in self.mu_grid:
+            if not (isinstance(mu, float) and math.isfinite(mu) and 0 < mu <= 10):
+                raise ValueError(f"--mu: friction {mu!r} is not a number in (0, 10]")
+        if len(set(self.mu_grid)) != len(self.mu_grid):
+            raise ValueError(f"--mu repeats a value: {self.mu_grid}")
+        if not self.seeds or any(not isinstance(s, int) or s < 0 for s in self.seeds):
+            raise ValueError(f"--seeds: need one or more non-negative seeds, not {self.seeds}")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise ValueError(f"seeds repeat: {self.seeds}")
+        if not (math.isfinite(self.episode_seconds) and self.episode_seconds > 0):
+            raise ValueError(f"--episode-seconds must be positive, not {self.episode_seconds}")
+        if not (0 <= self.transient_seconds < self.episode_seconds):
+            raise ValueError(
+                f"--transient-seconds must be in [0, {self.episode_seconds}) (the episode's "
+                f"length), not {self.transient_seconds}"
+            )
+
+    def episodes(self, candidates: list[Candidate]) -> list[EpisodeSpec]:
+        """Every episode of the grid for these agents, sorted by key.
+
+        Raises ValueError for an unloadable gait, or a reference with no gait of its family.
+        """
+        if [c.name for c in candidates] != list(self.agents):
+            raise ValueError("the candidates are not the sweep's agents")
+        families, speeds = {}, {}
+        for name in self.gaits:
+            gait = load_gait(name)  # ValueError names an unknown gait
+            families[name], speeds[name] = gait.family, gait.speed_mps
+        runs: list[tuple[str, str, str, float, dict[str, Any]]] = []
+        for candidate in candidates:
+            if candidate.reference:
+                gaits = [g for g in self.gaits if families[g] == candidate.family]
+                if not gaits:
+                    raise ValueError(
+                        f"{candidate.name} has no {candidate.family} gait in --gaits "
+                        f"({', '.join(self.gaits)})"
+                    )
+                for gait in gaits:
+                    for controller in self.controllers:
+                        kwargs = {"gait": gait, "reference_controller": controller}
+                        runs.append((candidate.name, controller, gait, speeds[gait], kwargs))
+            else:
+                gait = load_gait(candidate.gait)
+                runs.append(
+                    (
+                        candidate.name,
+                        candidate.controller,
+                        gait.name,
+                        gait.speed_mps,
+                        candidate.env_kwargs,
+                    )
+                )
+        specs = [
+            EpisodeSpec(agent, controller, gait, mu, seed, speed, frozen_kwargs(kwargs))
+            for agent, controller, gait, speed, kwargs in runs
+            for mu in self.mu_grid
+            for seed in self.seeds
+        ]
+        keys = [s.key for s in specs]
+        if len(set(keys)) != len(keys):
+            raise ValueError("two episodes of the sweep share agent, controller, gait, mu and seed")
+        return sorted(specs, key=lambda s: s.key)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Sweep:
+        fields_ = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        return cls(**fields_)
