@@ -11,22 +11,27 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from dataclasses import dataclass, replace
 from datetime import datetime
 from pathlib import Path
 
-__all__ = ["DEFAULT", "QUICK", "build_parser", "main"]
+__all__ = ["DEFAULT", "QUICK", "Preset", "build_parser", "main"]
 
-#: The default sweep's grid (``None``: every gait of the references' families at the paper's
-#: speeds, every agent).
-DEFAULT = {
-    "mu": (0.05, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0),
-    "seeds": 5,
-    "gaits": None,
-    "controllers": ("pd", "io"),
-    "episode_seconds": 30.0,
-    "transient_seconds": 5.0,
-}
-QUICK = DEFAULT | {"seeds": 2, "gaits": ("sticky-0.30", "slippery-0.30")}
+
+@dataclass(frozen=True)
+class Preset:
+    """A sweep's grid before the command line's explicit arguments override it."""
+
+    mu: tuple[float, ...] = (0.05, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0)
+    seeds: int = 5
+    gaits: tuple[str, ...] | None = None  # None: the references' gaits at the paper's speeds
+    controllers: tuple[str, ...] = ("pd", "io")
+    episode_seconds: float = 30.0
+    transient_seconds: float = 5.0
+
+
+DEFAULT = Preset()
+QUICK = replace(DEFAULT, seeds=2, gaits=("sticky-0.30", "slippery-0.30"))
 
 _EPILOG = """\
 Measured on this project's 2-core machine (episodes cost 0.02-1 s of CPU each; a surviving 30 s
@@ -197,25 +202,25 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser):
     from slippery_biped_env.gait.library import FAMILIES, PAPER_SPEEDS_MPS
 
     preset = QUICK if args.quick else DEFAULT
-    seeds = preset["seeds"] if args.seeds is None else args.seeds
+    seeds = preset.seeds if args.seeds is None else args.seeds
     if seeds < 1:
         parser.error(f"--seeds must be at least 1, not {seeds}")
     if args.first_seed < 0:
         parser.error(f"--first-seed must be non-negative, not {args.first_seed}")
-    gaits = args.gaits or preset["gaits"]
+    gaits = args.gaits or preset.gaits
     if gaits is None:
         gaits = [f"{family}-{speed:.2f}" for family in FAMILIES for speed in PAPER_SPEEDS_MPS]
     agents = args.agents or [c.name for c in available_agents()]
     return Sweep(
         agents=tuple(agents),
-        controllers=tuple(args.controllers or preset["controllers"]),
+        controllers=tuple(args.controllers or preset.controllers),
         gaits=tuple(gaits),
-        mu_grid=tuple(args.mu or preset["mu"]),
+        mu_grid=tuple(args.mu or preset.mu),
         seeds=tuple(range(args.first_seed, args.first_seed + seeds)),
-        episode_seconds=preset["episode_seconds"]
+        episode_seconds=preset.episode_seconds
         if args.episode_seconds is None
         else args.episode_seconds,
-        transient_seconds=preset["transient_seconds"]
+        transient_seconds=preset.transient_seconds
         if args.transient_seconds is None
         else args.transient_seconds,
     )

@@ -43,25 +43,29 @@ from slippery_biped_env.gait.library import load_gait
 from slippery_biped_env.gait.reproduction import Reproduction, reproduce
 from slippery_biped_env.model import load_model
 
-__all__ = ["FIGURES", "RunOptions", "RunOutcome", "evaluate", "prepare"]
+__all__ = ["FIGURES", "FigureSettings", "RunOptions", "RunOutcome", "evaluate", "prepare"]
+
 
 #: The recorded runs behind the paper-style figures (shipped gaits, whatever the sweep):
 #: phase portraits of the slippery gaits under PD (the robot's controller) at a friction where
 #: all four speeds walk; one slipping step and the domain timeline of slippery-0.30 under IO (the
 #: paper's simulation controller) at its design friction; the video contrasts the sticky and
 #: slippery gaits under PD on ground where the first one marches in place.
-FIGURES = {
-    "portrait_controller": "pd",
-    "portrait_mu": 0.15,
-    "step_gait": "slippery-0.30",
-    "step_controller": "io",
-    "rollout_seconds": 12.0,
-    "video_gaits": ("sticky-0.30", "slippery-0.30"),
-    "video_controller": "pd",
-    "video_mu": 0.2,
-    "video_seconds": 6.0,
-    "video_fps": 25,
-}
+@dataclass(frozen=True)
+class FigureSettings:
+    portrait_controller: str = "pd"
+    portrait_mu: float = 0.15
+    step_gait: str = "slippery-0.30"
+    step_controller: str = "io"
+    rollout_seconds: float = 12.0
+    video_gaits: tuple[str, str] = ("sticky-0.30", "slippery-0.30")
+    video_controller: str = "pd"
+    video_mu: float = 0.2
+    video_seconds: float = 6.0
+    video_fps: int = 25
+
+
+FIGURES = FigureSettings()
 
 
 @dataclass(frozen=True)
@@ -204,15 +208,13 @@ def evaluate(sweep: Sweep, options: RunOptions, log: Callable[[str], None] = pri
 
 
 def _figure_rollouts(log: Callable[[str], None]) -> tuple[list[Rollout], Rollout]:
-    seconds = FIGURES["rollout_seconds"]
-    step_gait = load_gait(FIGURES["step_gait"])
+    seconds = FIGURES.rollout_seconds
+    step_gait = load_gait(FIGURES.step_gait)
     portraits = [
-        record(
-            f"slippery-{speed:.2f}", FIGURES["portrait_controller"], FIGURES["portrait_mu"], seconds
-        )
+        record(f"slippery-{speed:.2f}", FIGURES.portrait_controller, FIGURES.portrait_mu, seconds)
         for speed in (0.26, 0.30, 0.38, 0.42)
     ]
-    step = record(step_gait.name, FIGURES["step_controller"], step_gait.design_mu, seconds)
+    step = record(step_gait.name, FIGURES.step_controller, step_gait.design_mu, seconds)
     log("figure rollouts recorded")
     return portraits, step
 
@@ -239,12 +241,12 @@ def _write_report(
     figures_dir.mkdir(exist_ok=True)
     portraits, step = _figure_rollouts(log)
     grid = sorted(sweep.mu_grid)
-    model = load_model(load_gait(FIGURES["step_gait"]).robot)
+    model = load_model(load_gait(FIGURES.step_gait).robot)
     made = {
         "Walk rate vs friction": plots.walk_rate_vs_mu(table, figures_dir / "walk_rate_vs_mu.png"),
         "MCOT+ vs friction": plots.mcot_vs_mu(table, figures_dir / "mcot_vs_mu.png"),
         "MCOT+ vs speed (paper Fig. 7)": plots.mcot_vs_speed(
-            by_gait, plots.mus_for_speed_plot(grid), figures_dir / "mcot_vs_speed.png"
+            by_gait, plots.mus_for_speed_plot(by_gait), figures_dir / "mcot_vs_speed.png"
         ),
         "Phase portraits of the slippery gaits, desired vs actual (paper Fig. 6)": (
             plots.phase_portraits(portraits, figures_dir / "phase_portraits.png")
@@ -264,19 +266,19 @@ def _write_report(
         clips = [
             record(
                 gait,
-                FIGURES["video_controller"],
-                FIGURES["video_mu"],
-                FIGURES["video_seconds"],
-                render_every=round(100 / FIGURES["video_fps"]),
+                FIGURES.video_controller,
+                FIGURES.video_mu,
+                FIGURES.video_seconds,
+                render_every=round(100 / FIGURES.video_fps),
             )
-            for gait in FIGURES["video_gaits"]
+            for gait in FIGURES.video_gaits
         ]
-        write_video(out / "video.mp4", clips, FIGURES["video_fps"])
+        write_video(out / "video.mp4", clips, FIGURES.video_fps)
         files["video"] = "video.mp4"
-        left, right = FIGURES["video_gaits"]
+        left, right = FIGURES.video_gaits
         extras.append(
             f"[`video.mp4`](video.mp4): {left} (left) and {right} (right) under "
-            f"{FIGURES['video_controller']} at mu = {FIGURES['video_mu']:g}, MuJoCo-rendered"
+            f"{FIGURES.video_controller} at mu = {FIGURES.video_mu:g}, MuJoCo-rendered"
         )
         log("video written")
     if options.dataset:
@@ -303,7 +305,7 @@ def _write_report(
         "episodes_reused": len(results) - ran,
         "episode_time_sum_s": cpu_s,
     }
-    design_mu = load_gait(FIGURES["step_gait"]).design_mu
+    design_mu = load_gait(FIGURES.step_gait).design_mu
     report = markdown_report(
         results=results,
         table=table,

@@ -49,7 +49,7 @@ def _save(figure: plt.Figure, path: Path) -> Path:
 
 def _styles(policies: list[str]) -> dict[str, dict]:
     """One colour per policy; references solid with circles, agents dashed with squares."""
-    colours = plt.get_cmap("tab10").colors
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     styles = {}
     for index, policy in enumerate(policies):
         reference = policy.startswith("reference-")
@@ -100,7 +100,7 @@ def walk_rate_vs_mu(table: list[Cell], path: Path) -> Path:
     axes.set_ylim(-0.03, 1.03)
     axes.set_ylabel("walk rate (survived at >= half the nominal speed)")
     axes.set_title("Walk rate vs friction, 95 % Wilson intervals")
-    axes.legend(fontsize=8, loc="best")
+    axes.legend(fontsize=8, loc="center right")
     return _save(figure, path)
 
 
@@ -154,6 +154,8 @@ def mcot_vs_speed(table: list[Cell], mus: list[float], path: Path) -> Path:
             ]
             axes.errorbar(x, median, yerr=yerr, capsize=3, label=policy, **styles[policy])
         axes.set_title(f"mu = {mu:g}")
+        if not axes.lines:
+            axes.text(0.5, 0.5, "nothing walked", ha="center", transform=axes.transAxes)
         axes.set_xlabel("gait's nominal speed (m/s)")
         axes.set_xticks(speeds)
         axes.set_xlim(min(speeds) - 0.03, max(speeds) + 0.03)
@@ -231,7 +233,11 @@ def phase_portraits(rollouts: list[Rollout], path: Path, last_seconds: float = 5
                 axes.set_xlabel("angle (rad)", fontsize=8)
     figure.legend(
         [plt.Line2D([], [], color="black"), plt.Line2D([], [], color="tab:red", ls="--")],
-        ["desired (virtual constraint at the measured phase)", "actual"],
+        [
+            "desired: the Bezier virtual constraint at the measured phase "
+            "(extrapolated where the phase leaves [0, 1])",
+            "actual",
+        ],
         loc="lower center",
         ncol=2,
         fontsize=9,
@@ -460,8 +466,11 @@ def timeline(rollout: Rollout, path: Path, start_s: float = 3.0, seconds: float 
     return _save(figure, path)
 
 
-def mus_for_speed_plot(grid: list[float]) -> list[float]:
-    """Frictions for the panels of :func:`mcot_vs_speed`: the lowest, a middle one, and dry."""
-    grid = sorted(grid)
-    picks = [grid[0], grid[len(grid) // 2], grid[-1]]
-    return sorted(set(picks), key=picks.index)
+def mus_for_speed_plot(table: list[Cell]) -> list[float]:
+    """Frictions for the panels of :func:`mcot_vs_speed`: the lowest at which anything walked,
+    one in the middle of those, and the highest (fewer when fewer walked; the highest if none)."""
+    walking = sorted({c.mu for c in table if c.walked})
+    if not walking:
+        return [max(c.mu for c in table)]
+    picks = [walking[0], walking[len(walking) // 2], walking[-1]]
+    return sorted(set(picks))

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from slippery_biped_env.envs import ENV_ID
 from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
 from slippery_biped_env.gait.library import FAMILIES
 
@@ -77,6 +78,7 @@ class Candidate:
     reference: bool
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     checkpoint: Path | None = None
+    env_id: str = ENV_ID
 
     @property
     def family(self) -> str | None:
@@ -101,7 +103,7 @@ class Candidate:
 def _shipped() -> list[Any]:
     """The ``agents`` package's shipped agents, or none when it (or its list) is not there."""
     try:
-        from agents import shipped_agents
+        from agents import shipped_agents  # type: ignore[attr-defined,unused-ignore]
     except ImportError:
         return []
     return list(shipped_agents())
@@ -112,7 +114,7 @@ def available_agents() -> list[Candidate]:
     candidates = [Candidate(name, reference=True) for name in REFERENCE_AGENTS]
     for agent in _shipped():
         kwargs = {k: v for k, v in dict(agent.env_kwargs).items() if k != "friction"}
-        candidates.append(Candidate(agent.name, False, kwargs, Path(agent.path)))
+        candidates.append(Candidate(agent.name, False, kwargs, Path(agent.path), agent.env_id))
     return candidates
 
 
@@ -142,7 +144,7 @@ def load_policy(agent: str, action_space: Any) -> Policy:
     """The policy of ``agent``, ready to ``predict`` (runs inside the worker processes)."""
     if agent in REFERENCE_AGENTS:
         try:
-            from agents import ReferencePolicy
+            from agents import ReferencePolicy  # type: ignore[attr-defined,unused-ignore]
         except ImportError:
             return ZeroResidualPolicy(action_space)
         return ReferencePolicy(action_space)

@@ -9,6 +9,7 @@ env's docstring: joint angles (stance order) at 2-5, their rates at 9-12, the ph
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -75,7 +76,7 @@ def record(
     if render_every:
         kwargs |= {"render_mode": "rgb_array", "width": render_size[0], "height": render_size[1]}
     env = make_env(kwargs, seconds)
-    base = env.unwrapped
+    base: Any = env.unwrapped  # SlipperyBipedEnv: control_period, gait, qpos
     policy = load_policy(agent, env.action_space)
     rollout = Rollout(gait, controller, mu, float(base.control_period), base.gait.alpha.copy())
 
@@ -89,7 +90,7 @@ def record(
         rollout.slip_distance_m.append(float(info["slip_distance"]))
         rollout.events.extend((float(e["time"]), str(e["edge"])) for e in info["events"])
         if render_every and step % render_every == 0:
-            rollout.frames.append(env.render())
+            rollout.frames.append(np.asarray(env.render()))
 
     try:
         observation, info = env.reset(seed=seed)

@@ -38,18 +38,21 @@ _envs: OrderedDict[tuple[Any, ...], gym.Env] = OrderedDict()
 _policies: dict[tuple[str, tuple[Any, ...]], Policy] = {}
 
 
-def make_env(kwargs: dict[str, Any], episode_seconds: float, **extra: Any) -> gym.Env:
-    """``SlipperyBiped-v0`` with these keyword arguments, truncated after ``episode_seconds``."""
+def make_env(
+    kwargs: dict[str, Any], episode_seconds: float, env_id: str = ENV_ID, **extra: Any
+) -> gym.Env:
+    """The env (``SlipperyBiped-v0`` by default) with these keyword arguments, truncated after
+    ``episode_seconds``."""
     period = float(kwargs.get("control_period", 0.01))
     steps = max(1, round(episode_seconds / period))
-    return gym.make(ENV_ID, max_episode_steps=steps, disable_env_checker=True, **kwargs, **extra)
+    return gym.make(env_id, max_episode_steps=steps, disable_env_checker=True, **kwargs, **extra)
 
 
 def _cached(spec: EpisodeSpec, episode_seconds: float) -> tuple[gym.Env, Policy]:
-    key = (spec.env_kwargs, episode_seconds)
+    key = (spec.env_id, spec.env_kwargs, episode_seconds)
     env = _envs.pop(key, None)
     if env is None:
-        env = make_env(dict(spec.env_kwargs), episode_seconds)
+        env = make_env(dict(spec.env_kwargs), episode_seconds, spec.env_id)
         while len(_envs) >= _CACHE_SIZE:
             _envs.popitem(last=False)[1].close()
     _envs[key] = env  # most recently used last
@@ -65,7 +68,7 @@ def run_episode(
     """Run one episode of ``spec`` in ``env`` (made for it) and measure it."""
     started = time.perf_counter()
     kwargs = dict(spec.env_kwargs)
-    base = env.unwrapped
+    base: Any = env.unwrapped  # SlipperyBipedEnv: control_period, gait
     period = float(base.control_period)
     transient_steps = round(transient_seconds / period)
     gait = base.gait
@@ -98,6 +101,8 @@ def run_episode(
         observation, info = env.reset(seed=spec.seed, options={"friction": spec.mu})
     except RuntimeError:  # the env found no start consistent with this friction
         return row(NO_CONSISTENT_START, 0, 0.0, math.nan, math.nan)
+    if info["mu"] != spec.mu and not dict(spec.env_kwargs).get("friction_patches"):
+        raise RuntimeError(f"{spec.env_id} did not take the episode's friction {spec.mu}")
     start_x = info["x_position"]
     window = (start_x, info["slip_distance"], 0)  # hip x, slip, steps at the window's start
     steady_work_j = 0.0

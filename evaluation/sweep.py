@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from evaluation.policies import REFERENCE_CONTROLLERS, Candidate
+from slippery_biped_env.envs import ENV_ID
 from slippery_biped_env.gait.library import load_gait
 
 __all__ = ["EpisodeSpec", "Sweep", "frozen_kwargs"]
@@ -41,6 +42,7 @@ class EpisodeSpec:
     seed: int
     speed_mps: float  # the gait's nominal speed
     env_kwargs: tuple[tuple[str, Any], ...]  # gym.make keyword arguments, less friction
+    env_id: str = ENV_ID
 
     @property
     def key(self) -> tuple[str, str, str, float, int]:
@@ -50,7 +52,7 @@ class EpisodeSpec:
     @property
     def config(self) -> tuple[Any, ...]:
         """Episodes of one config differ only by seed: one chunk of work."""
-        return (self.agent, self.mu, self.env_kwargs)
+        return (self.agent, self.mu, self.env_id, self.env_kwargs)
 
     def make_kwargs(self) -> dict[str, Any]:
         """``gym.make`` keyword arguments of an env fixed to this episode's friction."""
@@ -115,9 +117,9 @@ class Sweep:
             raise ValueError("the candidates are not the sweep's agents")
         families, speeds = {}, {}
         for name in self.gaits:
-            gait = load_gait(name)  # ValueError names an unknown gait
-            families[name], speeds[name] = gait.family, gait.speed_mps
-        runs: list[tuple[str, str, str, float, dict[str, Any]]] = []
+            loaded = load_gait(name)  # ValueError names an unknown gait
+            families[name], speeds[name] = loaded.family, loaded.speed_mps
+        runs: list[tuple[str, str, str, float, dict[str, Any], str]] = []
         for candidate in candidates:
             if candidate.reference:
                 gaits = [g for g in self.gaits if families[g] == candidate.family]
@@ -129,21 +131,24 @@ class Sweep:
                 for gait in gaits:
                     for controller in self.controllers:
                         kwargs = {"gait": gait, "reference_controller": controller}
-                        runs.append((candidate.name, controller, gait, speeds[gait], kwargs))
+                        runs.append(
+                            (candidate.name, controller, gait, speeds[gait], kwargs, ENV_ID)
+                        )
             else:
-                gait = load_gait(candidate.gait)
+                own = load_gait(candidate.gait)
                 runs.append(
                     (
                         candidate.name,
                         candidate.controller,
-                        gait.name,
-                        gait.speed_mps,
+                        own.name,
+                        own.speed_mps,
                         candidate.env_kwargs,
+                        candidate.env_id,
                     )
                 )
         specs = [
-            EpisodeSpec(agent, controller, gait, mu, seed, speed, frozen_kwargs(kwargs))
-            for agent, controller, gait, speed, kwargs in runs
+            EpisodeSpec(agent, controller, gait, mu, seed, speed, frozen_kwargs(kwargs), env_id)
+            for agent, controller, gait, speed, kwargs, env_id in runs
             for mu in self.mu_grid
             for seed in self.seeds
         ]
@@ -157,5 +162,7 @@ class Sweep:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Sweep:
-        fields_ = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        fields_: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in data.items()
+        }
         return cls(**fields_)

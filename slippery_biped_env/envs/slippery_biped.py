@@ -129,6 +129,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     by ``reset_noise_scale`` (rad, rad/s) on the Poincare section, on a random stance leg; the
     impact is then applied under the episode's friction (a sticking impact on dry ground, a
     slipping one on lubricated ground), so every start is consistent with its own mu.
+    ``reset(options={"friction": mu})`` sets this episode's friction instead of drawing it (the
+    patches stay): the same episode as ``gym.make(..., friction=mu)`` with the same seed, without
+    building another env.
 
     ## Episode End
     ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below 0.55 m),
@@ -277,6 +280,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         low, high = self._friction_range
+        if options is not None and "friction" in options:  # other keys are not the env's
+            friction = options["friction"]
+            if not isinstance(friction, (int, float, np.floating, np.integer)):
+                raise ValueError(f"options['friction'] must be a number, not {friction!r}")
+            low = high = _friction_range(float(friction))[0]
         self._mu = float(self.np_random.uniform(low, high)) if high > low else low
         sim = self._physics.sim
         sim.friction = FrictionField.of(self._mu, self._patches)

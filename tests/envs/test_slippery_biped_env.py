@@ -90,6 +90,22 @@ def test_state_accessors_are_copies_in_mujoco_order(env):
     assert env.unwrapped.qvel[0] == pytest.approx(info["x_velocity"])
 
 
+def test_friction_option_of_reset_is_the_same_episode_as_a_fixed_friction_env(env):
+    fixed = gym.make("SlipperyBiped-v0", friction=0.2)
+    expected, _ = _rollout(fixed, seed=11, steps=60)
+    observation, info = env.reset(seed=11, options={"friction": 0.2})
+    assert info["mu"] == 0.2
+    np.testing.assert_array_equal(observation, expected[0])
+    for target in expected[1:]:
+        observation, *_ = env.step(np.zeros(4))
+        np.testing.assert_array_equal(observation, target)
+    assert env.reset(seed=11)[1]["mu"] != 0.2  # the next reset draws again
+    for bad in (0.0, -1.0, float("nan"), "dry"):
+        with pytest.raises(ValueError, match="friction"):
+            env.reset(seed=0, options={"friction": bad})
+    fixed.close()
+
+
 def test_reset_noise_randomises_the_start():
     quiet = gym.make("SlipperyBiped-v0", reset_noise_scale=0.0, friction=1.0)
     noisy = gym.make("SlipperyBiped-v0", reset_noise_scale=0.01, friction=1.0)
