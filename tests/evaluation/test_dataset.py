@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("minari")
 pytest.importorskip("h5py")
 
-from evaluation.dataset import _minari_root, dataset_id, save_reference_dataset  # noqa: E402
+from evaluation.dataset import _minari_root, dataset_id, save_reference_dataset
 
 
 def test_dataset_loads_and_replaying_its_actions_reproduces_its_observations(tmp_path):

@@ -80,7 +80,8 @@ def test_a_tiny_sweep_writes_every_file_with_its_schema(tiny_run):
     } <= names
     assert not [n for n in names if ".tmp" in n]  # no temporary file left behind
     results = read_results(tiny_run / "results.csv")  # header and every value checked
-    assert len(results) == 4 and tuple(next(csv.reader(open(tiny_run / "results.csv")))) == COLUMNS
+    header = (tiny_run / "results.csv").read_text().splitlines()[0]
+    assert len(results) == 4 and tuple(header.split(",")) == COLUMNS
     assert {(r.agent, r.mu) for r in results} == {
         (a, m) for a in ("reference-slippery", "reference-sticky") for m in (0.1, 1.0)
     }
