@@ -181,6 +181,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write video.mp4 (MuJoCo-rendered; needs the video extra)",
     )
     outputs.add_argument(
+        "--video-seconds",
+        type=float,
+        default=6.0,
+        metavar="S",
+        help="simulated seconds of the video (default 6)",
+    )
+    outputs.add_argument(
         "--save-dataset",
         action="store_true",
         help="also write Minari datasets of the reference rollouts (needs the minari extra)",
@@ -287,6 +294,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.no_progress,
             report=not args.no_report,
             video=args.video,
+            video_seconds=args.video_seconds,
             dataset=args.save_dataset,
             dataset_episodes=args.dataset_episodes,
             overwrite=args.overwrite,

@@ -79,6 +79,7 @@ class RunOptions:
     progress: bool = True
     report: bool = True  # reproduction, figures, summary.json, report.md
     video: bool = False
+    video_seconds: float = FIGURES.video_seconds  # simulated seconds of each clip
     dataset: bool = False
     dataset_episodes: int = 18
     overwrite: bool = False
@@ -128,6 +129,8 @@ def prepare(
         raise ValueError("--save-dataset needs Minari with HDF5: pip install -e '.[minari]'")
     if options.dataset and options.dataset_episodes < 1:
         raise ValueError(f"--dataset-episodes must be at least 1, not {options.dataset_episodes}")
+    if options.video and not options.video_seconds > 0:
+        raise ValueError(f"--video-seconds must be positive, not {options.video_seconds}")
     if options.video:
         problem = video_available()
         if problem:
@@ -268,7 +271,7 @@ def _write_report(
                 gait,
                 FIGURES.video_controller,
                 FIGURES.video_mu,
-                FIGURES.video_seconds,
+                options.video_seconds,
                 render_every=round(100 / FIGURES.video_fps),
             )
             for gait in FIGURES.video_gaits

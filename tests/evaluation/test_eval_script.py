@@ -192,3 +192,39 @@ def test_a_killed_sweep_resumes_with_only_the_missing_episodes(tmp_path):
     )
     rerun = run_eval(*sweep, "--out", str(out))  # the same command again: nothing left to do
     assert rerun.returncode == 0 and f"{total} already in" in rerun.stdout
+
+
+@pytest.mark.slow
+def test_video_and_datasets_from_the_command_line(tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    pytest.importorskip("minari")
+    pytest.importorskip("h5py")
+    from evaluation.video import check_rendering
+
+    if check_rendering() is not None:
+        pytest.skip(f"no offscreen OpenGL here: {check_rendering()}")
+    out = tmp_path / "extras"
+    result = run_eval(
+        *TINY,
+        "--out",
+        str(out),
+        "--video",
+        "--video-seconds",
+        "0.4",
+        "--save-dataset",
+        "--dataset-episodes",
+        "2",
+    )
+    assert result.returncode == 0, result.stderr
+    import imageio.v2 as imageio
+
+    reader = imageio.get_reader(out / "video.mp4")
+    frame = reader.get_data(0)
+    assert frame.ndim == 3 and frame.shape[1] == 2 * 480  # two clips side by side
+    reader.close()
+    datasets = sorted(
+        p.name for p in (out / "datasets" / "slippery-biped" / "reference").iterdir() if p.is_dir()
+    )
+    assert datasets == ["slippery-0p30-pd-v0", "sticky-0p30-pd-v0"]
+    report = (out / "report.md").read_text()
+    assert "video.mp4" in report and "slippery-biped/reference/sticky-0p30-pd-v0" in report
