@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import gymnasium as gym
 from tqdm import tqdm
 
 from evaluation import plots
@@ -36,6 +37,7 @@ from evaluation.results import (
     write_text,
 )
 from evaluation.rollouts import Rollout, record
+from evaluation.runner import make_env
 from evaluation.summary import cells, lowest_walkable
 from evaluation.sweep import EpisodeSpec, Sweep
 from evaluation.video import video_available, write_video
@@ -161,7 +163,20 @@ def prepare(
         except ResultsFileError as error:
             raise ValueError(f"cannot resume: {error}") from None
         done = [finished[s.key] for s in specs if s.key in finished]
+    finished_keys = {r.key for r in done}
+    _check_envs([s for s in specs if s.key not in finished_keys])
     return candidates, specs, done
+
+
+def _check_envs(specs: list[EpisodeSpec]) -> None:
+    """Build each distinct env of these episodes once, here: a bad keyword argument is reported
+    before any work, and the physics is compiled to C once (cached on disk) instead of by every
+    worker at the same time."""
+    for env_id, kwargs, agent in dict.fromkeys((s.env_id, s.env_kwargs, s.agent) for s in specs):
+        try:
+            make_env(dict(kwargs), 1.0, env_id).close()
+        except (ValueError, TypeError, gym.error.Error) as error:
+            raise ValueError(f"agent {agent!r}: its env {env_id} cannot be made: {error}") from None
 
 
 def _executor(options: RunOptions):
