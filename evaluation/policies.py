@@ -147,7 +147,7 @@ def load_policy(agent: str, action_space: Any) -> Policy:
             from agents import ReferencePolicy  # type: ignore[attr-defined,unused-ignore]
         except ImportError:
             return ZeroResidualPolicy(action_space)
-        return ReferencePolicy(action_space)
+        return ReferencePolicy(int(np.prod(action_space.shape)))
     for shipped in _shipped():
         if shipped.name == agent:
             return shipped.load()

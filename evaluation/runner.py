@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections import OrderedDict
 from typing import Any
 
@@ -45,7 +46,11 @@ def make_env(
     ``episode_seconds``."""
     period = float(kwargs.get("control_period", 0.01))
     steps = max(1, round(episode_seconds / period))
-    return gym.make(env_id, max_episode_steps=steps, disable_env_checker=True, **kwargs, **extra)
+    with warnings.catch_warnings():  # an older env version is evaluated on purpose
+        warnings.filterwarnings("ignore", message=".*is out of date.*")
+        return gym.make(
+            env_id, max_episode_steps=steps, disable_env_checker=True, **kwargs, **extra
+        )
 
 
 def _cached(spec: EpisodeSpec, episode_seconds: float) -> tuple[gym.Env, Policy]:
