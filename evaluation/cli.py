@@ -166,7 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=os.cpu_count() or 1,
         metavar="N",
-        help=f"parallel workers (default: the CPU count, {os.cpu_count()})",
+        help=f"parallel worker processes (default: the CPU count, {os.cpu_count()}; 1 runs the "
+        "episodes in this process)",
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument(

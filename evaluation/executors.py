@@ -22,7 +22,14 @@ from evaluation.results import EpisodeResult
 from evaluation.runner import run_chunk
 from evaluation.sweep import EpisodeSpec
 
-__all__ = ["Executor", "LocalExecutor", "RayExecutor", "chunks", "ray_available"]
+__all__ = [
+    "Executor",
+    "LocalExecutor",
+    "RayExecutor",
+    "SerialExecutor",
+    "chunks",
+    "ray_available",
+]
 
 OnChunk = Callable[[list[EpisodeResult]], None]
 
@@ -51,6 +58,18 @@ def _single_threaded() -> None:
     the processes themselves fill the cores."""
     for variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[variable] = "1"
+
+
+@dataclass
+class SerialExecutor:
+    """This process, one chunk after the other (``--workers 1``: no start-up of other processes,
+    and what a debugger or profiler sees)."""
+
+    workers: int = 1
+
+    def run(self, work, episode_seconds, transient_seconds, on_chunk) -> None:
+        for chunk in work:
+            on_chunk(run_chunk(chunk, episode_seconds, transient_seconds))
 
 
 @dataclass

@@ -25,7 +25,13 @@ from tqdm import tqdm
 
 from evaluation import plots
 from evaluation.dataset import minari_available, save_reference_dataset
-from evaluation.executors import LocalExecutor, RayExecutor, chunks, ray_available
+from evaluation.executors import (
+    LocalExecutor,
+    RayExecutor,
+    SerialExecutor,
+    chunks,
+    ray_available,
+)
 from evaluation.policies import Candidate, resolve_agents
 from evaluation.report import markdown_report, summary_data
 from evaluation.results import (
@@ -182,6 +188,8 @@ def _check_envs(specs: list[EpisodeSpec]) -> None:
 def _executor(options: RunOptions):
     if options.executor == "ray":
         return RayExecutor(options.workers, options.address)
+    if options.workers == 1:
+        return SerialExecutor()
     return LocalExecutor(options.workers)
 
 

@@ -1,0 +1,60 @@
+"""Shipped agents join the sweep with no code change: each on its own env, friction varied."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from evaluation import policies
+from evaluation.harness import RunOptions, evaluate
+from evaluation.sweep import Sweep
+
+
+class _Nudge:
+    """A tiny constant residual on the stance hip: not the reference, but it walks."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.array([0.0, 0.05, 0.0, 0.0], dtype=np.float32), state
+
+
+@dataclass
+class _Shipped:
+    name: str
+    env_id: str
+    env_kwargs: dict
+    path: Path
+
+    def load(self):
+        return _Nudge()
+
+
+def test_a_shipped_agent_runs_on_its_own_gait_and_controller(tmp_path, monkeypatch):
+    agent = _Shipped(
+        "residual-nudge",
+        "SlipperyBiped-v0",
+        {"gait": "slippery-0.26", "reference_controller": "io", "friction": (0.1, 1.0)},
+        tmp_path,
+    )
+    monkeypatch.setattr(policies, "_shipped", lambda: [agent])
+    assert [c.name for c in policies.available_agents()][-1] == "residual-nudge"
+    sweep = Sweep(
+        agents=("reference-sticky", "residual-nudge"),
+        controllers=("pd",),
+        gaits=("sticky-0.30",),
+        mu_grid=(0.2, 1.0),
+        seeds=(0,),
+        episode_seconds=1.5,
+        transient_seconds=0.5,
+    )
+    options = RunOptions(out=tmp_path / "run", workers=1, progress=False, report=False)
+    outcome = evaluate(sweep, options, log=lambda message: None)
+    rows = {(r.agent, r.mu): r for r in outcome.results}
+    assert sorted(rows) == [
+        (a, m) for a in ("reference-sticky", "residual-nudge") for m in (0.2, 1.0)
+    ]
+    nudge = rows[("residual-nudge", 1.0)]
+    assert (nudge.gait, nudge.controller, nudge.speed_mps) == ("slippery-0.26", "io", 0.26)
+    assert rows[("reference-sticky", 1.0)].gait == "sticky-0.30"
+    assert nudge.distance_m != rows[("reference-sticky", 1.0)].distance_m
