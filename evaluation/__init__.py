@@ -10,9 +10,22 @@ references and the shipped agents, by name), :mod:`.runner` (one episode -> one 
 Dependencies point one way: ``slippery_biped_env`` <- ``agents`` <- ``evaluation``.
 """
 
-from evaluation.harness import RunOptions, RunOutcome, evaluate
+from typing import Any
+
 from evaluation.results import COLUMNS, EpisodeResult, read_results
 from evaluation.sweep import EpisodeSpec, Sweep
+
+_HARNESS = ("RunOptions", "RunOutcome", "evaluate")
+
+
+def __getattr__(name: str) -> Any:
+    """The harness on first use: worker processes import this package for the runner only, and
+    should not pay for the plotting and report modules."""
+    if name in _HARNESS:
+        from evaluation import harness
+
+        return getattr(harness, name)
+    raise AttributeError(f"module 'evaluation' has no attribute {name!r}")
 
 __all__ = [
     "COLUMNS",
