@@ -27,6 +27,7 @@ def __getattr__(name: str) -> Any:
         return getattr(harness, name)
     raise AttributeError(f"module 'evaluation' has no attribute {name!r}")
 
+
 __all__ = [
     "COLUMNS",
     "EpisodeResult",

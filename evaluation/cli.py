@@ -34,18 +34,26 @@ DEFAULT = Preset()
 QUICK = replace(DEFAULT, seeds=2, gaits=("sticky-0.30", "slippery-0.30"))
 
 _EPILOG = """\
-Measured on this project's 2-core machine (episodes cost 0.02-1 s of CPU each; a surviving 30 s
-episode about 0.3-0.5 s, an agent's episode more): the default run about {default} and --quick
-about {quick}, including the paper reproduction and the figures; on a loaded machine up to twice
-that. --video adds about a minute (software rendering), --save-dataset about half a minute.
+Time, measured on this project's 2-core machine with the reference agents alone (720 episodes by
+default, 72 with --quick): the default run {default_idle} on an idle machine, {default_shared}
+while the machine was shared (load 3-5); --quick {quick_idle} idle, {quick_shared} shared; each
+includes the paper reproduction and the figures. A surviving 30 s episode costs 0.3-0.5 s of CPU
+(a fall far less, an agent's episode more); each shipped agent adds 45 episodes to the default
+run and 18 to --quick. --video adds about a minute (software rendering), --save-dataset about
+half a minute.
 
 Run folder (--out): sweep.json, results.csv (one row per episode), summary.json, report.md,
 reproduction.md/.json, figures/*.png, and video.mp4 / datasets/ when asked. Every file is written
 atomically. Rerunning the same sweep into the same folder (or --resume FOLDER) runs only the
 episodes results.csv lacks.
 """
-#: Wall times measured for the epilog (see the project's README for the conditions).
-MEASURED = {"default": "6 minutes", "quick": "1.5 minutes"}
+#: Wall-clock times of the epilog, measured as it says.
+MEASURED = {
+    "default_idle": "2.0 minutes",
+    "default_shared": "5.6 minutes",
+    "quick_idle": "25 s",
+    "quick_shared": "42 s",
+}
 
 
 def _floats(text: str) -> list[float]:
