@@ -8,7 +8,11 @@ across friction and speed, the paper's claims reproduced, tables, figures (``--h
 The harness is the ``evaluation`` package; this script is its command line.
 """
 
+import os
 import sys
+
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"  # headless: render offscreen; must precede importing MuJoCo
 
 from evaluation.cli import main
 
