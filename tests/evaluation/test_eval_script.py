@@ -204,7 +204,8 @@ def test_video_and_datasets_from_the_command_line(tmp_path):
     if check_rendering() is not None:
         pytest.skip(f"no offscreen OpenGL here: {check_rendering()}")
     out = tmp_path / "extras"
-    result = run_eval(
+    headless = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    result = run_eval(  # as a user runs it: eval.py picks the offscreen backend itself
         *TINY,
         "--out",
         str(out),
@@ -214,6 +215,7 @@ def test_video_and_datasets_from_the_command_line(tmp_path):
         "--save-dataset",
         "--dataset-episodes",
         "2",
+        env=headless,
     )
     assert result.returncode == 0, result.stderr
     import imageio.v2 as imageio
