@@ -117,5 +117,5 @@ def test_help_documents_the_presets_and_the_measured_time(capsys):
     with pytest.raises(SystemExit):
         cli.main(["--help"])
     text = capsys.readouterr().out
-    for fragment in ("--quick", "--executor", "--resume", "--save-dataset", "Measured"):
+    for fragment in ("--quick", "--executor", "--resume", "--save-dataset", "measured on"):
         assert fragment in text
