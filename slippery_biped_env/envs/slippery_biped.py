@@ -304,7 +304,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             friction = options["friction"]
             if not isinstance(friction, (int, float, np.floating, np.integer)):
                 raise ValueError(f"options['friction'] must be a number, not {friction!r}")
-            low = high = _friction_range(float(friction))[0]
+            low = high = arguments.friction_range(float(friction))[0]
         self._mu = float(self.np_random.uniform(low, high)) if high > low else low
         sim = self._physics.sim
         sim.friction = FrictionField.of(self._mu, self._patches)
