@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from evaluation.policies import load_policy
-from evaluation.runner import make_env
+from evaluation.runner import StepTimeout, make_env, step_alarm
 
 __all__ = ["NAMESPACE", "dataset_id", "minari_available", "save_reference_dataset"]
 
@@ -74,7 +74,10 @@ def save_reference_dataset(
     episode_seconds: float,
 ) -> str:
     """Record ``episodes`` episodes of a reference (seeds 0, 1, ...; friction cycling through
-    ``frictions``) and write them as a Minari dataset under ``root``; returns the dataset id."""
+    ``frictions``) and write them as a Minari dataset under ``root``; returns the dataset id.
+
+    An episode whose simulation hangs (a step past ``runner.STEP_TIMEOUT_S``) is left out, so
+    the ids of the episodes kept need not be consecutive seeds: each keeps its seed."""
     import minari
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
@@ -88,27 +91,35 @@ def save_reference_dataset(
     }
     env = make_env(kwargs, episode_seconds)
     policy = load_policy(agent, env.action_space)
-    buffers = []
+    buffers: list[EpisodeBuffer] = []
     for episode in range(episodes):
         mu = float(frictions[episode % len(frictions)])
         options = {"friction": mu}
         observation, _ = env.reset(seed=episode, options=options)
         observations, actions, rewards, terminations, truncations = [observation], [], [], [], []
         state, start, done = None, np.ones((1,), dtype=bool), False
-        while not done:
-            action, state = policy.predict(observation, state, start, deterministic=True)
-            start = np.zeros((1,), dtype=bool)
-            action = np.asarray(action, dtype=env.action_space.dtype)
-            observation, reward, terminated, truncated, _ = env.step(action)
-            observations.append(observation)
-            actions.append(action)
-            rewards.append(float(reward))
-            terminations.append(bool(terminated))
-            truncations.append(bool(truncated))
-            done = terminated or truncated
+        try:
+            with step_alarm() as arm:
+                while not done:
+                    action, state = policy.predict(observation, state, start, deterministic=True)
+                    start = np.zeros((1,), dtype=bool)
+                    action = np.asarray(action, dtype=env.action_space.dtype)
+                    arm(True)
+                    observation, reward, terminated, truncated, _ = env.step(action)
+                    arm(False)
+                    observations.append(observation)
+                    actions.append(action)
+                    rewards.append(float(reward))
+                    terminations.append(bool(terminated))
+                    truncations.append(bool(truncated))
+                    done = terminated or truncated
+        except StepTimeout:  # the simulator hung: leave the episode out, start a fresh env
+            env.close()
+            env = make_env(kwargs, episode_seconds)
+            continue
         buffers.append(
             EpisodeBuffer(
-                id=episode,
+                id=len(buffers),
                 seed=episode,
                 options=options,
                 observations=observations,

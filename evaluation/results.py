@@ -18,7 +18,8 @@ what lets a rerun into the same folder pick up exactly the episodes still missin
 | ``seed`` | the episode's reset seed |
 | ``walked`` | survived with a mean speed of at least half the nominal (``metrics.walks``) |
 | ``fell`` | ended by a fall (a reason of ``envs.task.FALL_REASONS``), not by a physics fault |
-| ``termination_reason`` | ``time_limit`` (survived), a fall reason, or a physics fault's name |
+| ``termination_reason`` | ``time_limit`` (survived), a fall reason, a physics fault's name, or |
+| | the harness's ``no_consistent_start`` / ``step_timeout`` (an env step hung: a fault) |
 | ``steps_walked`` | touchdowns that swapped the stance leg |
 | ``distance_m`` | hip's forward displacement over the episode, m |
 | ``mean_speed_mps`` | ``distance_m`` over the episode's duration, m/s |

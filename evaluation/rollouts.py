@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from evaluation.policies import load_policy
-from evaluation.runner import make_env
+from evaluation.runner import STEP_TIMEOUT, StepTimeout, make_env, step_alarm
 
 __all__ = ["JOINTS", "Rollout", "record"]
 
@@ -96,13 +96,20 @@ def record(
         observation, info = env.reset(seed=seed)
         sample(0, observation, info)
         state, start, step, done = None, np.ones((1,), dtype=bool), 0, False
-        while not done:
-            action, state = policy.predict(observation, state, start, deterministic=True)
-            start = np.zeros((1,), dtype=bool)
-            observation, _, terminated, truncated, info = env.step(action)
-            step += 1
-            sample(step, observation, info)
-            done = terminated or truncated
+        with step_alarm() as arm:
+            while not done:
+                action, state = policy.predict(observation, state, start, deterministic=True)
+                start = np.zeros((1,), dtype=bool)
+                try:
+                    arm(True)
+                    observation, _, terminated, truncated, info = env.step(action)
+                    arm(False)
+                except StepTimeout:  # the simulator hung: keep what was recorded
+                    info = {"termination_reason": STEP_TIMEOUT}
+                    break
+                step += 1
+                sample(step, observation, info)
+                done = terminated or truncated
         rollout.termination_reason = info["termination_reason"]
     finally:
         env.close()

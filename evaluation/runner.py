@@ -14,9 +14,13 @@ distance and mean speed are over the whole episode.
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
 import warnings
 from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import gymnasium as gym
@@ -30,10 +34,53 @@ from slippery_biped_env.envs import ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.metrics import mcot_plus, walks
 
-__all__ = ["NO_CONSISTENT_START", "make_env", "run_chunk", "run_episode"]
+__all__ = [
+    "NO_CONSISTENT_START",
+    "STEP_TIMEOUT",
+    "STEP_TIMEOUT_S",
+    "StepTimeout",
+    "make_env",
+    "run_chunk",
+    "run_episode",
+    "step_alarm",
+]
 
 #: ``termination_reason`` of an episode whose start the env could not make consistent with mu.
 NO_CONSISTENT_START = "no_consistent_start"
+#: ``termination_reason`` of an episode one of whose env steps took longer than
+#: :data:`STEP_TIMEOUT_S` of wall time: the simulator hung (a 10 ms step normally takes well under
+#: a millisecond, so this margin holds on any loaded machine). The env is then discarded.
+STEP_TIMEOUT = "step_timeout"
+STEP_TIMEOUT_S = 3.0
+
+
+class StepTimeout(Exception):
+    """Raised by the alarm inside a hung env step."""
+
+
+def _expire(signum: int, frame: Any) -> None:
+    raise StepTimeout
+
+
+@contextmanager
+def step_alarm() -> Iterator[Callable[[bool], None]]:
+    """``arm(True)`` before a step, ``arm(False)`` after: SIGALRM interrupts a step that runs past
+    :data:`STEP_TIMEOUT_S`. Signals reach only the main thread; elsewhere steps are unguarded."""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda on: None
+        return
+    previous = signal.signal(signal.SIGALRM, _expire)
+
+    def arm(on: bool) -> None:
+        signal.setitimer(signal.ITIMER_REAL, STEP_TIMEOUT_S if on else 0.0)
+
+    try:
+        yield arm
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 _CACHE_SIZE = 24  # envs kept per worker process (the default sweep has 16 reference configs)
 _envs: OrderedDict[tuple[Any, ...], gym.Env] = OrderedDict()
 _policies: dict[tuple[str, tuple[Any, ...]], Policy] = {}
@@ -113,23 +160,30 @@ def run_episode(
     steady_work_j = 0.0
     state, episode_start = None, np.ones((1,), dtype=bool)
     steps, reason = 0, TIME_LIMIT
-    while True:
-        action, state = policy.predict(
-            observation, state=state, episode_start=episode_start, deterministic=True
-        )
-        episode_start = np.zeros((1,), dtype=bool)
-        observation, _, terminated, truncated, info = env.step(action)
-        steps += 1
-        walked_steps = info["steps_walked"]
-        if steps > transient_steps:
-            steady_work_j += info["positive_work"]
-        elif steps == transient_steps:
-            window = (info["x_position"], info["slip_distance"], walked_steps)
-        if terminated:
-            reason = str(info["termination_reason"])
-            break
-        if truncated:
-            break
+    with step_alarm() as arm:
+        while True:
+            action, state = policy.predict(
+                observation, state=state, episode_start=episode_start, deterministic=True
+            )
+            episode_start = np.zeros((1,), dtype=bool)
+            try:
+                arm(True)
+                observation, _, terminated, truncated, info = env.step(action)
+                arm(False)
+            except StepTimeout:
+                reason = STEP_TIMEOUT
+                break
+            steps += 1
+            walked_steps = info["steps_walked"]
+            if steps > transient_steps:
+                steady_work_j += info["positive_work"]
+            elif steps == transient_steps:
+                window = (info["x_position"], info["slip_distance"], walked_steps)
+            if terminated:
+                reason = str(info["termination_reason"])
+                break
+            if truncated:
+                break
     distance = info["x_position"] - start_x
     if steps <= transient_steps:  # ended inside the transient: no steady window
         mcot, slip = math.nan, math.nan
@@ -145,5 +199,8 @@ def run_chunk(specs: list[EpisodeSpec], episode_seconds: float, transient_second
     results = []
     for spec in specs:
         env, policy = _cached(spec, episode_seconds)
-        results.append(run_episode(env, policy, spec, transient_seconds))
+        result = run_episode(env, policy, spec, transient_seconds)
+        if result.termination_reason == STEP_TIMEOUT:  # its simulator is stuck mid-step
+            _envs.pop((spec.env_id, spec.env_kwargs, episode_seconds)).close()
+        results.append(result)
     return results

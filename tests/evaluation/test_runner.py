@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+import signal
+import time
 from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
+from evaluation import runner
 from evaluation.policies import ZeroResidualPolicy
 from evaluation.runner import make_env, run_episode
 from evaluation.sweep import EpisodeSpec, frozen_kwargs
@@ -101,3 +104,22 @@ def test_real_env_episode_row_is_consistent():
     assert first.walked and first.steps_walked >= 2 and 0.01 < first.slip_per_step_m < 0.06
     assert first.mcot_plus > 0
     env.close(), fresh_env.close()
+
+
+class HangingWalker(ScriptedWalker):
+    """A step that never returns in time: a stuck simulator."""
+
+    def step(self, action):
+        if self.t == 20:
+            time.sleep(5.0)
+        return super().step(action)
+
+
+def test_a_hung_env_step_ends_the_episode_as_a_fault(monkeypatch):
+    monkeypatch.setattr(runner, "STEP_TIMEOUT_S", 0.2)
+    started = time.perf_counter()
+    row = _run(HangingWalker(0.3))
+    assert time.perf_counter() - started < 2.0  # interrupted, not waited for
+    assert row.termination_reason == runner.STEP_TIMEOUT and not row.walked and not row.fell
+    assert row.faulted and row.distance_m == pytest.approx(0.3 * 0.2)  # 20 steps were taken
+    assert signal.getsignal(signal.SIGALRM) is signal.SIG_DFL  # the alarm is put back
