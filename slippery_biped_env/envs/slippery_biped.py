@@ -1,4 +1,4 @@
-"""``SlipperyBiped-v0``: AMBER-3M walking on ground of random friction, HZD reference inside."""
+"""``SlipperyBiped-v0/v1``: AMBER-3M walking on ground of random friction, HZD reference inside."""
 
 from __future__ import annotations
 
@@ -16,11 +16,12 @@ from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs import arguments
 from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer
-from slippery_biped_env.envs.task import RewardWeights, WalkingTask
+from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.gait.poincare import StepFailed
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
+from slippery_biped_env.hybrid.steps import StepCounter
 from slippery_biped_env.metrics import mcot_plus
 
 __all__ = ["INFO_KEYS", "SlipperyBipedEnv"]
@@ -48,7 +49,6 @@ INFO_KEYS = (
     "mcot_plus",
     "termination_reason",
 )
-_REWARD_KEYS = ("reward_progress", "reward_survival", "reward_energy")
 #: The env integrates to 1e-8 per step (the simulator's default is 1e-9), which lets the step
 #: grow to 2.5 ms between events: twice the speed, energy still balanced to ~1e-7 J per period.
 _MAX_SUBSTEP_S, _SUBSTEPS_PER_CALL, _TOLERANCE = 2.5e-3, 4, 1e-8
@@ -106,15 +106,21 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | 15 | friction coefficient mu under the stance foot (``observe_friction``) | 0 | 10 | 1 |
 
     ## Rewards
-    ``reward = reward_progress + reward_survival + reward_energy``, per control period ``dt``:
+    ``reward = reward_progress + reward_survival + reward_energy + reward_speed_tracking``, per
+    control period ``dt``:
 
     - ``reward_progress = progress_reward_weight * dx / (v dt)``, with ``dx`` the hip's forward
       progress and ``v`` the gait's nominal speed: 1 per period when walking at that speed;
     - ``reward_survival = survival_reward_weight`` while not terminated;
     - ``reward_energy = -energy_cost_weight * W+ / (m g v dt)``, ``W+`` the positive motor work of
-      the period: the integrand of MCOT+, the paper's energy measure.
+      the period: the integrand of MCOT+, the paper's energy measure;
+    - ``reward_speed_tracking = speed_tracking_reward_weight * exp(-((v_avg - v) / w)^2)`` while
+      not terminated, ``v_avg`` the hip's mean forward speed over the last second (fewer periods
+      at the start of an episode) and ``w = speed_tracking_width`` (m/s): it peaks at the nominal
+      speed, whereas progress pays more the faster the robot walks. v0 weighs it 0; v1 weighs
+      it 1 and progress 0.
 
-    ``info`` holds the three terms, which sum exactly to the reward.
+    ``info`` holds the four terms, which sum exactly to the reward.
 
     ## Info
     Every ``reset`` and ``step`` returns these keys (step quantities cover the control period
@@ -128,7 +134,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ``torque`` (applied, saturated, N m), ``reference_torque`` (the reference controller alone;
     zeros in torque mode), ``motor_work``, ``positive_work``, ``friction_work``, ``impact_loss``
     (J, this period), ``energy`` (kinetic + potential now, J), ``slip_distance`` (m, this
-    episode), ``steps_walked`` (touchdowns that swap the stance leg), ``mcot_plus`` (episode so
+    episode), ``steps_walked`` (steps as :mod:`slippery_biped_env.hybrid.steps` defines
+    them: touchdowns that swap the stance leg, at least 0.1 s apart), ``mcot_plus`` (episode so
     far; NaN until the hip has moved forward), ``termination_reason`` (None or a name below), and
     the ``reward_*`` terms. The state itself is ``env.unwrapped.qpos`` and ``qvel`` (MuJoCo dof
     order), for plots and offline rendering.
@@ -159,8 +166,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     envs and stable-baselines3 reset a terminated copy before stepping it again.
 
     ## Arguments
-    ``gym.make("SlipperyBiped-v0", **kwargs)``. Each is checked when the env is made; a bad one
-    raises a ``TypeError`` (wrong kind) or a ``ValueError`` (out of range) that names it:
+    ``gym.make("SlipperyBiped-v0", **kwargs)``; ``SlipperyBiped-v1`` differs only in its
+    reward defaults (marked v1). Each is checked when the env is made; a bad one raises a
+    ``TypeError`` (wrong kind) or a ``ValueError`` (out of range) that names it:
 
     | Argument | Default | Meaning |
     |----------|---------|---------|
@@ -176,20 +184,25 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``control_period`` | ``0.01`` | s per env step |
     | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
     | ``observe_friction`` | ``False`` | append mu to the observation |
-    | ``progress_reward_weight`` | ``1.0`` | weight of ``reward_progress`` |
+    | ``progress_reward_weight`` | ``1.0`` (v1: ``0.0``) | weight of ``reward_progress`` |
     | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
     | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
+    | ``speed_tracking_reward_weight`` | ``0.0`` (v1: ``1.0``) | its ``reward_speed_tracking`` |
+    | ``speed_tracking_width`` | ``0.1`` | m/s, width ``w`` of the speed-tracking bell |
     | ``render_mode`` | ``None`` | ``"human"`` or ``"rgb_array"`` (MuJoCo) |
     | ``width``, ``height`` | ``480, 360`` | rendered image size, pixels (rgb_array: at most the
     model's framebuffer, 1280 x 960) |
     | ``physics`` | ``"hybrid"`` | the exact hybrid simulator (the MuJoCo backend comes later) |
 
     ## Version History
-    - v0: first version. Since 0.2: double support is simulated (both feet on the ground, each
-      sticking, slipping or leaving; two-contact impacts; grazing touchdowns are no impacts), so
-      ``info["domain"]`` may be ``"double"``, ``info`` gains ``contact_forces`` and
-      ``foot_modes``, and the ``double_support`` fault is gone; faults that are not Painleve's
-      have names of their own.
+    - v1: the reward tracks the gait's nominal speed (``reward_speed_tracking``, weight 1)
+      instead of paying for progress (weight 0), so walking faster than the gait no longer pays;
+      the dynamics, observations and the other terms are those of v0.
+    - v0: first version (``reward_speed_tracking`` is reported, weighted 0). Since 0.2, in both
+      versions: double support is simulated (both feet on the ground, each sticking, slipping or
+      leaving; two-contact impacts; grazing touchdowns are no impacts), so ``info["domain"]``
+      may be ``"double"``, ``info`` gains ``contact_forces`` and ``foot_modes``, and the
+      ``double_support`` fault is gone; faults that are not Painleve's have names of their own.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 100}  # noqa: RUF012
@@ -210,6 +223,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         progress_reward_weight: float = 1.0,
         survival_reward_weight: float = 1.0,
         energy_cost_weight: float = 1.0,
+        speed_tracking_reward_weight: float = 0.0,
+        speed_tracking_width: float = 0.1,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -235,6 +250,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             arguments.finite_number("progress_reward_weight", progress_reward_weight),
             arguments.finite_number("survival_reward_weight", survival_reward_weight),
             arguments.finite_number("energy_cost_weight", energy_cost_weight),
+            arguments.finite_number("speed_tracking_reward_weight", speed_tracking_reward_weight),
+            speed_tracking_width_mps=arguments.positive_number(
+                "speed_tracking_width", speed_tracking_width
+            ),
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
@@ -276,6 +295,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             nominal_speed_mps=self.gait.speed_mps,
             weights=weights,
         )
+        self._speed_window = SpeedWindow(self.control_period)
         self._torque_limit = float(np.max(np.abs(biped.torque_limits)))
         self._mass_kg, self._gravity = biped.tree.total_mass, -biped.tree.gravity[1]
         self._weight_n = self._mass_kg * self._gravity
@@ -290,6 +310,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._mu = self._friction_range[0]
         self._start_x = 0.0
         self._steps_walked = 0
+        self._steps = StepCounter()
         self._hip_x = 0.0
         self._episode_over: str | None = "call reset() before step()"
 
@@ -324,11 +345,13 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         features = self._physics.features()
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0
+        self._steps.reset(sim.time)
         self._episode_over = None
+        self._speed_window.clear()
         observation = self._observation(features)
         info = self._info(features, None, events=list(sim.events), reason=None)
         info["impact_loss"] = sim.totals["impact_loss"]  # the touchdown the episode starts with
-        info.update(dict.fromkeys(_REWARD_KEYS, 0.0))
+        info.update(dict.fromkeys(REWARD_KEYS, 0.0))
         return observation, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -343,9 +366,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
         result = self._physics.sim.advance(self.control_period, held_input=scale * action)
         features = self._physics.features()
-        self._steps_walked += sum(  # a step is a touchdown that makes the other foot the stance
-            event.is_impact and event.stance_after != event.stance_before for event in result.events
-        )
+        self._steps_walked += len(self._steps.steps_in(result.events))  # hybrid.steps: a step
         progress = float(features.hip[0]) - self._hip_x
         self._hip_x = float(features.hip[0])
         reason = (
@@ -354,17 +375,62 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             else self._task.fall(self._physics, features)
         )
         terms = self._task.reward_terms(
-            progress, result.positive_work, self.control_period, self._weight_n
+            progress,
+            result.positive_work,
+            self.control_period,
+            self._weight_n,
+            average_speed_mps=self._speed_window.push(progress),
+            terminated=reason is not None,
         )
         if reason is not None:
-            terms["reward_survival"] = 0.0
             self._episode_over = f"the episode has terminated ({reason}): call reset() first"
-        reward = terms["reward_progress"] + terms["reward_survival"] + terms["reward_energy"]
+        reward = sum(terms[key] for key in REWARD_KEYS)
         info = self._info(features, result, events=result.events, reason=reason)
         info.update(terms)
         if self.render_mode == "human":
             self.render()
         return self._observation(features), reward, reason is not None, False, info
+
+    def get_state(self) -> dict[str, Any]:
+        """The env's full state: the simulator's (:class:`~..hybrid.SimulatorState`), the
+        episode's bookkeeping and the random generator, for planning, lookahead and MPC.
+
+        ``set_state`` on this env, or on another made with the same arguments, continues the
+        episode bit for bit. ``copy.deepcopy`` and pickling are built on it.
+        """
+        generator = self._np_random
+        return {
+            "simulator": self._physics.sim.get_state(),
+            "mu": self._mu,
+            "start_x": self._start_x,
+            "hip_x": self._hip_x,
+            "steps_walked": self._steps_walked,
+            "last_step_time": self._steps.last_step_time,
+            "episode_over": self._episode_over,
+            "speed_window": self._speed_window.get_state(),
+            "np_random": None if generator is None else generator.bit_generator.state,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state taken by :meth:`get_state`."""
+        self._physics.sim.set_state(state["simulator"])
+        self._mu, self._start_x, self._hip_x = state["mu"], state["start_x"], state["hip_x"]
+        self._steps_walked, self._episode_over = state["steps_walked"], state["episode_over"]
+        self._steps.last_step_time = state["last_step_time"]
+        self._speed_window.set_state(state["speed_window"])
+        if state["np_random"] is not None:
+            self._np_random = np.random.Generator(np.random.PCG64())
+            self._np_random.bit_generator.state = state["np_random"]
+
+    def __getstate__(self) -> dict[str, Any]:
+        # EzPickle rebuilds the env from its arguments; the episode's state rides along.
+        return {**EzPickle.__getstate__(self), "_episode_state": self.get_state()}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        episode = state.pop("_episode_state", None)
+        EzPickle.__setstate__(self, state)
+        if episode is not None:
+            self.set_state(episode)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

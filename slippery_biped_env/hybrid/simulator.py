@@ -63,7 +63,7 @@ from slippery_biped_env.hybrid.integrator import (
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
 from slippery_biped_env.hybrid.terrain import FrictionField
 
-__all__ = ["HybridSimulator", "Observation", "SimulationFault", "Trajectory"]
+__all__ = ["HybridSimulator", "Observation", "SimulationFault", "SimulatorState", "Trajectory"]
 
 _FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
 _NO_HITS = np.zeros(0, dtype=np.intp)
@@ -103,6 +103,36 @@ class Observation:
 
 
 @dataclass(frozen=True)
+class SimulatorState:
+    """Everything that determines the rest of a simulation (like MuJoCo's ``mj_getState``).
+
+    Restoring it with :meth:`HybridSimulator.set_state` continues bit for bit as the original
+    would have. Plain numbers, arrays and the simulator's own records: it pickles.
+    """
+
+    state: np.ndarray  # (q, qd, running integrals)
+    time: float
+    step_size: float  # the adaptive step the next call starts from
+    held: np.ndarray
+    stance_leg: str
+    domain: Domain
+    modes: FootModes
+    mu_feet: np.ndarray
+    boundaries: np.ndarray
+    guards: np.ndarray
+    impact_loss: float
+    friction: FrictionField
+    parameters: np.ndarray
+    events: tuple[Event, ...]
+    recent_events: tuple[tuple[float, str], ...]
+    fault: Fault | None
+    separating: int | None
+    stalled: int
+    last_handled_time: float
+    is_reset: bool
+
+
+@dataclass(frozen=True)
 class _Snapshot:
     """The state just before a transition, for its event record."""
 
@@ -134,6 +164,10 @@ class HybridSimulator:
             again within microseconds, again and again: the chattering sequence converges to
             double support, and this takes its limit at once. The velocity it removes (a
             D-orthogonal projection, so kinetic energy can only drop) is booked as impact loss.
+        max_calls_per_advance: compiled integration calls one :meth:`advance` may take (each of
+            ``substeps_per_call`` steps); more is a ``substep_budget`` fault, so stiff settings
+            or an unforeseen loop end with a named reason instead of hanging (a walking 10 ms
+            period takes a few calls).
         record: keep every substep's state, for plots and tests (:meth:`trajectory`).
 
     ``friction`` (a :class:`FrictionField`) may be replaced between resets: compiled functions
@@ -155,6 +189,7 @@ class HybridSimulator:
         zeno_window: float = 1e-3,
         zeno_max_events: int = 12,
         rebound_speed: float = 1e-3,
+        max_calls_per_advance: int = 20_000,
         record: bool = False,
         compile: bool = True,
     ):
@@ -180,6 +215,11 @@ class HybridSimulator:
                 f"rebound_speed must be a non-negative speed in m/s, not {rebound_speed}"
             )
         self.rebound_speed = float(rebound_speed)
+        if max_calls_per_advance < 1:
+            raise ValueError(
+                f"max_calls_per_advance must be at least 1, not {max_calls_per_advance}"
+            )
+        self.max_calls_per_advance = int(max_calls_per_advance)
         self.record = record
         self._functions: dict[tuple[str, str], DomainFunctions] = build_domain_functions(
             biped, self.controller, self.substeps_per_call, compile=compile
@@ -316,6 +356,54 @@ class HybridSimulator:
         held = self._held if held_input is None else self._check_held(held_input)
         return self._observe(self._domain, held)
 
+    def get_state(self) -> SimulatorState:
+        """The full state of the simulation, to restore later with :meth:`set_state`."""
+        return SimulatorState(
+            state=self._x.copy(),
+            time=self._time,
+            step_size=self._h,
+            held=self._held.copy(),
+            stance_leg=self._stance,
+            domain=self._domain,
+            modes=self._modes,
+            mu_feet=self._mu_feet.copy(),
+            boundaries=self._boundaries.copy(),
+            guards=self._guards.copy(),
+            impact_loss=self._impact_loss,
+            friction=self.friction,
+            parameters=self._parameters.copy(),
+            events=tuple(self._log_book.events),
+            recent_events=self._log_book.recent,
+            fault=self._fault,
+            separating=self._separating,
+            stalled=self._stalled,
+            last_handled_time=self._last_handled_time,
+            is_reset=self._is_reset,
+        )
+
+    def set_state(self, state: SimulatorState) -> None:
+        """Continue from a state taken by :meth:`get_state` (of this or an identical simulator).
+
+        The trajectory recording, if any, restarts at the restored state.
+        """
+        if state.state.shape != self._x.shape or state.parameters.shape != self._parameters.shape:
+            raise ValueError("the state belongs to a simulator of another model or controller")
+        self._x = state.state.copy()
+        self._time, self._h = state.time, state.step_size
+        self._held = state.held.copy()
+        self._stance, self._domain, self._modes = state.stance_leg, state.domain, state.modes
+        self._mu_feet, self._boundaries = state.mu_feet.copy(), state.boundaries.copy()
+        self._guards = state.guards.copy()
+        self._impact_loss = state.impact_loss
+        self.friction = state.friction
+        self._parameters = state.parameters.copy()
+        self._log_book.restore(list(state.events), state.recent_events)
+        self._fault = state.fault
+        self._separating, self._stalled = state.separating, state.stalled
+        self._last_handled_time, self._is_reset = state.last_handled_time, state.is_reset
+        self._recorder.clear()
+        self._record_sample()
+
     # ----------------------------------------------------------------- starting
 
     def reset(
@@ -433,8 +521,16 @@ class HybridSimulator:
         start_time, start_accounts = self._time, self._x[2 * self._n :].copy()
         start_loss = self._impact_loss
         end_time = self._time + duration
+        calls = 0
         while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
+            calls += 1
             try:
+                if calls > self.max_calls_per_advance:
+                    self._set_fault(
+                        "substep_budget",
+                        f"{self.max_calls_per_advance} integration calls did not finish the "
+                        f"{duration:.3g} s asked for (stopped at t = {self._time:.9f} s)",
+                    )
                 self._integrate_until(end_time)
             except _Halt:
                 break

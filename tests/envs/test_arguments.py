@@ -93,7 +93,7 @@ def test_the_documented_gain_bounds_are_the_checked_ones():
     "kwargs",
     [
         {"action_mode": "torque", "friction": 1.0},  # no torque: it falls
-        {"friction": 0.02},  # ice: it falls or the contact model faults
+        {"action_mode": "torque", "friction": 0.05},  # no torque on ice
     ],
 )
 def test_a_terminated_episode_must_be_reset_before_stepping_again(kwargs):
