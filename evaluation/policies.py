@@ -25,7 +25,6 @@ __all__ = [
     "REFERENCE_CONTROLLERS",
     "Candidate",
     "Policy",
-    "ZeroResidualPolicy",
     "available_agents",
     "load_policy",
     "resolve_agents",
@@ -52,17 +51,6 @@ class Policy(Protocol):
         episode_start: Any = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]: ...
-
-
-class ZeroResidualPolicy:
-    """Zero residual: the env's reference controller alone. Used only when the ``agents``
-    package (whose :class:`ReferencePolicy` is the same thing) is not installed."""
-
-    def __init__(self, action_space: Any):
-        self._zeros = np.zeros(action_space.shape, dtype=action_space.dtype)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return self._zeros.copy(), state
 
 
 @dataclass(frozen=True)
@@ -103,7 +91,7 @@ class Candidate:
 def _shipped() -> list[Any]:
     """The ``agents`` package's shipped agents, or none when it (or its list) is not there."""
     try:
-        from agents import shipped_agents  # type: ignore[attr-defined,unused-ignore]
+        from agents import shipped_agents
     except ImportError:
         return []
     return list(shipped_agents())
@@ -143,10 +131,8 @@ def resolve_agents(names: list[str] | None) -> list[Candidate]:
 def load_policy(agent: str, action_space: Any) -> Policy:
     """The policy of ``agent``, ready to ``predict`` (runs inside the worker processes)."""
     if agent in REFERENCE_AGENTS:
-        try:
-            from agents import ReferencePolicy  # type: ignore[attr-defined,unused-ignore]
-        except ImportError:
-            return ZeroResidualPolicy(action_space)
+        from agents import ReferencePolicy  # the zero residual: the env's reference alone
+
         return ReferencePolicy(int(np.prod(action_space.shape)))
     for shipped in _shipped():
         if shipped.name == agent:

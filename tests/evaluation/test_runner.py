@@ -11,8 +11,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from agents import ReferencePolicy
 from evaluation import runner
-from evaluation.policies import ZeroResidualPolicy
 from evaluation.runner import make_env, run_episode
 from evaluation.sweep import EpisodeSpec, frozen_kwargs
 
@@ -61,7 +61,7 @@ def _spec(nominal_mps: float = 0.3) -> EpisodeSpec:
 
 
 def _run(env: gym.Env, transient_s: float = 1.0):
-    return run_episode(env, ZeroResidualPolicy(env.action_space), _spec(), transient_s)
+    return run_episode(env, ReferencePolicy(), _spec(), transient_s)
 
 
 def test_forward_episode_measures_mcot_over_the_steady_window():
@@ -95,10 +95,10 @@ def test_real_env_episode_row_is_consistent():
     spec = EpisodeSpec(
         "reference-slippery", "io", "slippery-0.30", 0.1, 3, 0.3, frozen_kwargs(kwargs)
     )
-    first = run_episode(env, ZeroResidualPolicy(env.action_space), spec, 0.5)
-    again = run_episode(env, ZeroResidualPolicy(env.action_space), spec, 0.5)  # env reused
+    first = run_episode(env, ReferencePolicy(), spec, 0.5)
+    again = run_episode(env, ReferencePolicy(), spec, 0.5)  # env reused
     fresh_env = make_env(kwargs, 2.0)
-    fresh = run_episode(fresh_env, ZeroResidualPolicy(env.action_space), spec, 0.5)
+    fresh = run_episode(fresh_env, ReferencePolicy(), spec, 0.5)
     for row in (again, fresh):
         assert row.distance_m == first.distance_m and row.mcot_plus == first.mcot_plus
     assert first.walked and first.steps_walked >= 2 and 0.01 < first.slip_per_step_m < 0.06
