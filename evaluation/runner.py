@@ -47,11 +47,13 @@ __all__ = [
 
 #: ``termination_reason`` of an episode whose start the env could not make consistent with mu.
 NO_CONSISTENT_START = "no_consistent_start"
-#: ``termination_reason`` of an episode one of whose env steps took longer than
-#: :data:`STEP_TIMEOUT_S` of wall time: the simulator hung (a 10 ms step normally takes well under
-#: a millisecond, so this margin holds on any loaded machine). The env is then discarded.
+#: ``termination_reason`` of an episode one of whose env steps used more than
+#: :data:`STEP_TIMEOUT_S` of CPU time: the simulator hung (a 10 ms step normally takes well under
+#: a millisecond; the simulator's own substep budget ends a runaway step in about 2 s, so that
+#: named fault comes first). CPU time, not wall time, so a loaded machine changes nothing. The
+#: env is then discarded.
 STEP_TIMEOUT = "step_timeout"
-STEP_TIMEOUT_S = 3.0
+STEP_TIMEOUT_S = 6.0
 
 
 class StepTimeout(Exception):
@@ -64,21 +66,22 @@ def _expire(signum: int, frame: Any) -> None:
 
 @contextmanager
 def step_alarm() -> Iterator[Callable[[bool], None]]:
-    """``arm(True)`` before a step, ``arm(False)`` after: SIGALRM interrupts a step that runs past
-    :data:`STEP_TIMEOUT_S`. Signals reach only the main thread; elsewhere steps are unguarded."""
+    """``arm(True)`` before a step, ``arm(False)`` after: SIGPROF interrupts a step that uses more
+    than :data:`STEP_TIMEOUT_S` of this process's CPU time. Signals reach only the main thread;
+    elsewhere steps are unguarded."""
     if threading.current_thread() is not threading.main_thread():
         yield lambda on: None
         return
-    previous = signal.signal(signal.SIGALRM, _expire)
+    previous = signal.signal(signal.SIGPROF, _expire)
 
     def arm(on: bool) -> None:
-        signal.setitimer(signal.ITIMER_REAL, STEP_TIMEOUT_S if on else 0.0)
+        signal.setitimer(signal.ITIMER_PROF, STEP_TIMEOUT_S if on else 0.0)
 
     try:
         yield arm
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.setitimer(signal.ITIMER_PROF, 0.0)
+        signal.signal(signal.SIGPROF, previous)
 
 
 _CACHE_SIZE = 24  # envs kept per worker process (the default sweep has 16 reference configs)

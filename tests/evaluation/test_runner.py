@@ -107,11 +107,13 @@ def test_real_env_episode_row_is_consistent():
 
 
 class HangingWalker(ScriptedWalker):
-    """A step that never returns in time: a stuck simulator."""
+    """A step that never returns in time: a stuck simulator, spinning."""
 
     def step(self, action):
         if self.t == 20:
-            time.sleep(5.0)
+            until = time.process_time() + 5.0
+            while time.process_time() < until:
+                pass
         return super().step(action)
 
 
@@ -122,4 +124,4 @@ def test_a_hung_env_step_ends_the_episode_as_a_fault(monkeypatch):
     assert time.perf_counter() - started < 2.0  # interrupted, not waited for
     assert row.termination_reason == runner.STEP_TIMEOUT and not row.walked and not row.fell
     assert row.faulted and row.distance_m == pytest.approx(0.3 * 0.2)  # 20 steps were taken
-    assert signal.getsignal(signal.SIGALRM) is signal.SIG_DFL  # the alarm is put back
+    assert signal.getsignal(signal.SIGPROF) is signal.SIG_DFL  # the alarm is put back
