@@ -441,12 +441,12 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     @property
     def qpos(self) -> np.ndarray:
         """Generalised coordinates now, in MuJoCo's dof order (a copy; pose ``mjmodel`` with it)."""
-        return np.array(self._physics.sim.q, dtype=np.float64)
+        return np.array(self._backend.q, dtype=np.float64)
 
     @property
     def qvel(self) -> np.ndarray:
         """Generalised velocities now, in MuJoCo's dof order (a copy)."""
-        return np.array(self._physics.sim.qd, dtype=np.float64)
+        return np.array(self._backend.qd, dtype=np.float64)
 
     @property
     def mjmodel(self):
