@@ -34,12 +34,13 @@ DEFAULT = Preset()
 QUICK = replace(DEFAULT, seeds=2, gaits=("sticky-0.30", "slippery-0.30"))
 
 _EPILOG = """\
-Time, measured on this project's 2-core machine with the reference agents alone (720 episodes by
-default, 72 with --quick), while the machine was shared with other work (load 4-6): the default
-run {default}, --quick {quick}, each with the paper reproduction and the figures; less on an
-idle machine. A surviving 30 s episode costs 0.3-0.7 s of CPU (a fall far less, an agent's
-episode more); each shipped agent adds 45 episodes to the default run and 18 to --quick.
---video adds about a minute (software rendering), --save-dataset about half a minute.
+Time, measured on this project's 2-core machine with the references and the one shipped agent
+(residual-ppo; 765 episodes by default, 90 with --quick), while the machine was shared with
+other work (load 3-5): the default run {default}, --quick {quick}, each with the paper
+reproduction and the figures; less on an idle machine. A surviving 30 s episode costs 0.3-0.7 s
+of CPU for a reference (a fall far less) and about 1.3 s for an agent; each further shipped agent
+adds 45 episodes to the default run and 18 to --quick. --video adds about a minute (software
+rendering), --save-dataset about half a minute.
 
 Run folder (--out): sweep.json, results.csv (one row per episode), summary.json, report.md,
 reproduction.md/.json, figures/*.png, and video.mp4 / datasets/ when asked. Every file is written
@@ -47,7 +48,7 @@ atomically. Rerunning the same sweep into the same folder (or --resume FOLDER) r
 episodes results.csv lacks.
 """
 #: Wall-clock times of the epilog, measured as it says.
-MEASURED = {"default": "4.5 minutes", "quick": "47 s"}
+MEASURED = {"default": "5.3 minutes", "quick": "58 s"}
 
 
 def _floats(text: str) -> list[float]:

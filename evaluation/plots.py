@@ -81,7 +81,7 @@ def walk_rate_vs_mu(table: list[Cell], path: Path) -> Path:
     policies = sorted({c.policy for c in table})
     grid = sorted({c.mu for c in table})
     styles, offsets = _styles(policies), _offsets(policies)
-    figure, axes = plt.subplots(figsize=(8, 4.8))
+    figure, axes = plt.subplots(figsize=(10, 4.8))
     for policy in policies:
         rows = sorted((c for c in table if c.policy == policy), key=lambda c: c.mu)
         x = np.array([c.mu for c in rows]) * offsets[policy]
@@ -100,7 +100,7 @@ def walk_rate_vs_mu(table: list[Cell], path: Path) -> Path:
     axes.set_ylim(-0.03, 1.03)
     axes.set_ylabel("walk rate (survived at >= half the nominal speed)")
     axes.set_title("Walk rate vs friction, 95 % Wilson intervals")
-    axes.legend(fontsize=8, loc="center right")
+    axes.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))  # beside the bars
     return _save(figure, path)
 
 
@@ -170,12 +170,12 @@ def mcot_vs_speed(table: list[Cell], mus: list[float], path: Path) -> Path:
         list(handles.values()),
         list(labels.values()),
         loc="lower center",
-        ncol=min(4, max(1, len(labels))),
+        ncol=min(5, max(1, len(labels))),
         fontsize=8,
         bbox_to_anchor=(0.5, -0.02),
     )
     figure.suptitle("MCOT+ vs walking speed (cf. the paper's Fig. 7); missing = did not walk")
-    figure.tight_layout(rect=(0, 0.08, 1, 1))
+    figure.tight_layout(rect=(0, 0.1, 1, 1))
     return _save(figure, path)
 
 
