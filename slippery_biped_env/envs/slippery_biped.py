@@ -133,13 +133,18 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     (J, this period), ``energy`` (kinetic + potential now, J), ``slip_distance`` (m, this
     episode), ``steps_walked`` (steps as :mod:`slippery_biped_env.hybrid.steps` defines
     them: touchdowns that swap the stance leg, at least 0.1 s apart), ``mcot_plus`` (episode so
-    far), ``termination_reason`` (None or a name below), and the ``reward_*`` terms.
+    far; NaN until the hip has moved forward), ``termination_reason`` (None or a name below), and
+    the ``reward_*`` terms. The state itself is ``env.unwrapped.qpos`` and ``qvel`` (MuJoCo dof
+    order), for plots and offline rendering.
 
     ## Starting State
     The gait's state just before a touchdown, its joint angles and velocities perturbed uniformly
     by ``reset_noise_scale`` (rad, rad/s) on the Poincare section, on a random stance leg; the
     impact is then applied under the episode's friction (a sticking impact on dry ground, a
     slipping one on lubricated ground), so every start is consistent with its own mu.
+    ``reset(options={"friction": mu})`` sets this episode's friction instead of drawing it (the
+    patches stay): the same episode as ``gym.make(..., friction=mu)`` with the same seed, without
+    building another env.
 
     ## Episode End
     ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below 0.55 m),
@@ -310,6 +315,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         low, high = self._friction_range
+        if options is not None and "friction" in options:  # other keys are not the env's
+            friction = options["friction"]
+            if not isinstance(friction, (int, float, np.floating, np.integer)):
+                raise ValueError(f"options['friction'] must be a number, not {friction!r}")
+            low = high = arguments.friction_range(float(friction))[0]
         self._mu = float(self.np_random.uniform(low, high)) if high > low else low
         backend = self._backend
         backend.set_ground(FrictionField.of(self._mu, self._patches))
@@ -427,6 +437,21 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         snapshot = backend.snapshot()
         slipping = backend.foot_position(snapshot.stance_leg) if snapshot.domain == "slip" else None
         return self._renderer.render(snapshot.q, self._patches, slipping)
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """Generalised coordinates now, in MuJoCo's dof order (a copy; pose ``mjmodel`` with it)."""
+        return np.array(self._backend.q, dtype=np.float64)
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """Generalised velocities now, in MuJoCo's dof order (a copy)."""
+        return np.array(self._backend.qd, dtype=np.float64)
+
+    @property
+    def mjmodel(self):
+        """The robot's compiled MuJoCo model (the one source of its geometry; do not modify)."""
+        return self._physics.biped.mjmodel
 
     def close(self) -> None:
         if self._renderer is not None:
