@@ -122,6 +122,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     grid.add_argument("--first-seed", type=int, default=0, metavar="S", help="first seed")
     grid.add_argument(
+        "--physics",
+        default="hybrid",
+        metavar="NAME",
+        help="the env's physics backend for every episode: hybrid (the exact stick/slip "
+        "simulator, default) or mujoco (MuJoCo's soft contact)",
+    )
+    grid.add_argument(
         "--episode-seconds",
         type=float,
         default=None,
@@ -228,6 +235,7 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser):
         gaits=tuple(gaits),
         mu_grid=tuple(args.mu or preset.mu),
         seeds=tuple(range(args.first_seed, args.first_seed + seeds)),
+        physics=args.physics,
         episode_seconds=preset.episode_seconds
         if args.episode_seconds is None
         else args.episode_seconds,

@@ -15,6 +15,7 @@ from typing import Any
 
 from evaluation.policies import REFERENCE_CONTROLLERS, Candidate
 from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs.backend import BACKENDS
 from slippery_biped_env.gait.library import load_gait
 
 __all__ = ["EpisodeSpec", "Sweep", "frozen_kwargs"]
@@ -74,6 +75,8 @@ class Sweep:
     seeds: tuple[int, ...]
     episode_seconds: float = 30.0
     transient_seconds: float = 5.0
+    #: the env's ``physics`` argument for every episode (a name of ``envs.backend.BACKENDS``)
+    physics: str = "hybrid"
 
     def __post_init__(self) -> None:
         if not self.agents:
@@ -89,6 +92,10 @@ class Sweep:
                     f"--controllers: unknown controller {controller!r}: "
                     f"choose from {', '.join(REFERENCE_CONTROLLERS)}"
                 )
+        if self.physics not in BACKENDS:
+            raise ValueError(
+                f"--physics: unknown backend {self.physics!r}: choose from {', '.join(BACKENDS)}"
+            )
         if not self.mu_grid:
             raise ValueError("--mu: the friction grid is empty")
         for mu in self.mu_grid:
@@ -147,7 +154,16 @@ class Sweep:
                     )
                 )
         specs = [
-            EpisodeSpec(agent, controller, gait, mu, seed, speed, frozen_kwargs(kwargs), env_id)
+            EpisodeSpec(
+                agent,
+                controller,
+                gait,
+                mu,
+                seed,
+                speed,
+                frozen_kwargs({**kwargs, "physics": self.physics}),
+                env_id,
+            )
             for agent, controller, gait, speed, kwargs, env_id in runs
             for mu in self.mu_grid
             for seed in self.seeds
