@@ -30,9 +30,15 @@ REFERENCE = "reference-slippery"
 
 
 def _stats(rows: list[dict[str, str]]) -> dict[str, float]:
-    walked = sum(row["walked"] == "True" for row in rows)
+    walked = sum(row["walked"] == "true" for row in rows)
     low, high = wilson_interval(walked, len(rows))
-    mcots = [float(row["mcot_plus"]) for row in rows if math.isfinite(float(row["mcot_plus"]))]
+    # MCOT+ of the walking episodes only: an episode that stands still has a tiny distance and
+    # a meaningless cost of transport (NaN without progress, huge with a millimetre of it).
+    mcots = [
+        float(row["mcot_plus"])
+        for row in rows
+        if row["walked"] == "true" and math.isfinite(float(row["mcot_plus"]))
+    ]
     spread = median_iqr(mcots) if mcots else None
     speeds = [float(row["mean_speed_mps"]) for row in rows]
     return {
@@ -87,7 +93,8 @@ def main() -> None:
             f"Measured with `{args.command}` (30 s episodes, seeds {seeds[0]}-{seeds[-1]}, none "
             f"used in training, {len(seeds)} per mu), next to the slippery-0.30 PD reference "
             "measured the same way. Walking: surviving 30 s at a mean speed of at least half the "
-            "nominal 0.30 m/s. MCOT+ over the steady window (after the first 5 s).\n\n"
+            "nominal 0.30 m/s. MCOT+ over the steady window (after the first 5 s), of the walking "
+            "episodes (nan: none walked).\n\n"
             + _table(stats[agent.name], reference)
         )
         card = agent.path / "card.md"
