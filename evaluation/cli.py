@@ -34,12 +34,12 @@ DEFAULT = Preset()
 QUICK = replace(DEFAULT, seeds=2, gaits=("sticky-0.30", "slippery-0.30"))
 
 _EPILOG = """\
-Time, measured on this project's 2-core machine with the references and the one shipped agent
-(residual-ppo; 765 episodes by default, 90 with --quick), while the machine was shared with
-other work (load 3-5): the default run {default}, --quick {quick}, each with the paper
-reproduction and the figures; less on an idle machine. A surviving 30 s episode costs 0.3-0.7 s
-of CPU for a reference (a fall far less) and about 1.3 s for an agent; each further shipped agent
-adds 45 episodes to the default run and 18 to --quick. --video adds about a minute (software
+Time, measured on this project's 2-core machine with the references and the three shipped agents
+(855 episodes by default, 126 with --quick), while the machine was shared with other work
+(load 2-4): the default run {default}, --quick {quick}, each with the paper reproduction and
+the figures; less on an idle machine. A surviving 30 s episode costs 0.3-0.7 s of CPU for a
+reference (a fall far less) and about 1.3 s for an agent; each further shipped agent adds 45
+episodes to the default run and 18 to --quick. --video adds about a minute (software
 rendering), --save-dataset about half a minute.
 
 Run folder (--out): sweep.json, results.csv (one row per episode), summary.json, report.md,
@@ -48,7 +48,7 @@ atomically. Rerunning the same sweep into the same folder (or --resume FOLDER) r
 episodes results.csv lacks.
 """
 #: Wall-clock times of the epilog, measured as it says.
-MEASURED = {"default": "5.3 minutes", "quick": "58 s"}
+MEASURED = {"default": "6.6 minutes", "quick": "78 s"}
 
 
 def _floats(text: str) -> list[float]:

@@ -48,12 +48,13 @@ __all__ = [
 #: ``termination_reason`` of an episode whose start the env could not make consistent with mu.
 NO_CONSISTENT_START = "no_consistent_start"
 #: ``termination_reason`` of an episode one of whose env steps used more than
-#: :data:`STEP_TIMEOUT_S` of CPU time: the simulator hung (a 10 ms step normally takes well under
-#: a millisecond; the simulator's own substep budget ends a runaway step in about 2 s, so that
-#: named fault comes first). CPU time, not wall time, so a loaded machine changes nothing. The
-#: env is then discarded.
+#: :data:`STEP_TIMEOUT_S` of CPU time: the simulator hung. A 10 ms step normally takes well under
+#: a millisecond; the simulator's own substep budget ends a runaway step as ``substep_budget``
+#: within about 12 s (measured, on a loaded machine), and this guard is far above that so that
+#: the named, deterministic fault always comes first. CPU time, not wall time, so that other
+#: work on the machine cannot end an episode. The env is then discarded.
 STEP_TIMEOUT = "step_timeout"
-STEP_TIMEOUT_S = 6.0
+STEP_TIMEOUT_S = 60.0
 
 
 class StepTimeout(Exception):
