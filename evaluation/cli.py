@@ -48,7 +48,7 @@ atomically. Rerunning the same sweep into the same folder (or --resume FOLDER) r
 episodes results.csv lacks.
 """
 #: Wall-clock times of the epilog, measured as it says.
-MEASURED = {"default": "6.6 minutes", "quick": "78 s"}
+MEASURED = {"default": "6.9 minutes", "quick": "78 s"}
 
 
 def _floats(text: str) -> list[float]:
