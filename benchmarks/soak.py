@@ -107,6 +107,8 @@ def _non_finite(info: dict[str, Any], start_x: float) -> list[str]:
             numbers = [event["time"] for event in value]
         elif isinstance(value, (bool, str)) or value is None:
             continue
+        elif isinstance(value, tuple) and all(isinstance(item, str) for item in value):
+            continue  # names, e.g. foot_modes
         else:
             numbers = np.asarray(value, dtype=float).ravel().tolist()
         if key == "mcot_plus" and math.isnan(numbers[0]) and info["x_position"] <= start_x:
