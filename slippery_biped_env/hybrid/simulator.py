@@ -911,9 +911,9 @@ class HybridSimulator:
             self._separating = self._domain_functions().guard_names.index(guard)
         elif self._domain is Domain.FLIGHT:  # resting on the ground and pressing: single support
             self._stance = landing_leg
-            self._domain = Domain.STICK
+            self._domain = Domain.STICK  # (on the ground now; it may slide)
             self._mu = self.friction.mu_at(landing.position[0])
-            self._resolve_at_rest(Domain.FLIGHT, smooth_edge=True)
+            self._resolve_contacts(stopped=None, always_log=True, origin=Domain.FLIGHT)
         else:  # resting on the ground beside the stance foot: the contact problem decides
             self._resolve_contacts(stopped=None, always_log=False)
 
@@ -938,6 +938,7 @@ class HybridSimulator:
                 self._set_fault("non_finite", f"the impact of the {landing_leg} foot is not finite")
             self._set_fault(outcome.reason, f"impact of the {landing_leg} foot: {outcome.detail}")
         self._x[self._n : 2 * self._n] = outcome.qd_plus
+        self._impact_loss += state_before.kinetic_energy - self.energy()[0]
         self._stance = landing_leg
         self._mu_feet[:] = (mu_landing, mu_other)
         landing_mode, other_mode = outcome.modes
@@ -953,7 +954,6 @@ class HybridSimulator:
             other_velocity = float(self.biped.evaluate(self.q, self.qd).feet[other_leg].velocity[0])
             other_mode = self._domain_of(other_velocity)
             outcome = ImpactOutcome((landing_mode, other_mode), outcome.impulses, self.qd)
-        self._impact_loss += state_before.kinetic_energy - self.energy()[0]
         if other_mode is Domain.FLIGHT:
             self._domain = landing_mode
             impulse = (float(outcome.impulses[0, 0]), float(outcome.impulses[0, 1]))
@@ -1087,11 +1087,12 @@ class HybridSimulator:
         if not rows:
             return
         matrix = np.array(rows)
-        _, qd_plus, _ = contact_impulse(terms.mass_matrix, matrix, matrix.T, terms_qd := self.qd)
-        if np.all(np.isfinite(qd_plus)):
+        _, qd_plus, _ = contact_impulse(terms.mass_matrix, matrix, matrix.T, self.qd)
+        if np.all(np.isfinite(qd_plus)):  # (rows of two point feet are independent)
+            kinetic_before = self.energy()[0]
             self._x[self._n : 2 * self._n] = qd_plus
-        else:  # pragma: no cover - rows of two point feet are independent
-            self._x[self._n : 2 * self._n] = terms_qd
+            # an inelastic impulse like any other: what it removes is booked as impact loss
+            self._impact_loss += kinetic_before - self.energy()[0]
 
     def _snapshot(self) -> _Snapshot:
         return _Snapshot(
