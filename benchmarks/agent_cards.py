@@ -94,8 +94,7 @@ def main() -> None:
             f"used in training, {len(seeds)} per mu), next to the slippery-0.30 PD reference "
             "measured the same way. Walking: surviving 30 s at a mean speed of at least half the "
             "nominal 0.30 m/s. MCOT+ over the steady window (after the first 5 s), of the walking "
-            "episodes (nan: none walked).\n\n"
-            + _table(stats[agent.name], reference)
+            "episodes (nan: none walked).\n\n" + _table(stats[agent.name], reference)
         )
         card = agent.path / "card.md"
         weaknesses = _weaknesses(card)
