@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NoReturn
 
 import numpy as np
@@ -766,12 +766,9 @@ class HybridSimulator:
         and ``s->s`` keep their names even where the vertex labels agree).
         """
         state_before = self._snapshot()
-        if origin is not None:
-            state_before = _Snapshot(**{**state_before.__dict__, "domain": origin})
-            if origin is not Domain.DOUBLE:
-                state_before = _Snapshot(
-                    **{**state_before.__dict__, "modes": (origin, Domain.FLIGHT)}
-                )
+        if origin is not None:  # the edge is logged as leaving ``origin``
+            modes = state_before.modes if origin is Domain.DOUBLE else (origin, Domain.FLIGHT)
+            state_before = replace(state_before, domain=origin, modes=modes)
         legs = (self._stance, self.swing_leg)
         terms = self.biped.evaluate(self.q, self.qd)
         feet = [terms.feet[leg] for leg in legs]
