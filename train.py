@@ -51,7 +51,9 @@ class Args:
     gait: str = "slippery-0.30"
     """the reference gait: a shipped gait's name or a gait file"""
     friction: tuple[float, float] = (0.05, 1.0)
-    """range of the friction coefficient mu, drawn uniformly per episode (low high)"""
+    """range of the friction coefficient mu, drawn per episode (low high)"""
+    friction_distribution: Literal["uniform", "log-uniform"] = "uniform"
+    """how mu is drawn from --friction: uniformly, or uniformly in log mu (more low-mu episodes)"""
     total_timesteps: int | None = None
     """env steps in all, resumed ones included (default: the agent's budget, 1M PPO, 300k SAC)"""
     n_envs: int | None = None
@@ -90,7 +92,7 @@ def resolve(args: Args) -> dict[str, Any]:
     name = agent_name(args.algorithm, args.action_mode)
     recipe = AGENTS[name]
     extra = _json_object(args.env_kwargs, "--env-kwargs")
-    for own in ("friction", "gait", "action_mode"):
+    for own in ("friction", "friction_distribution", "gait", "action_mode"):
         if own in extra:
             raise ValueError(f"--env-kwargs must not set {own!r}: use --{own.replace('_', '-')}")
     low, high = args.friction
@@ -113,6 +115,7 @@ def resolve(args: Args) -> dict[str, Any]:
         "env_id": args.env_id,
         "env_kwargs": {
             "friction": [low, high],
+            "friction_distribution": args.friction_distribution,
             "gait": args.gait,
             "action_mode": args.action_mode,
             **extra,

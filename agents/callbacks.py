@@ -7,6 +7,9 @@ records, averaged over the episodes that ended since SB3 last wrote its logs:
 * ``walking/fall_rate``, ``walking/fault_rate``, ``walking/walk_rate`` (survived at >= half the
   nominal speed), ``walking/speed_mps``, ``walking/mcot_plus`` (episodes that made progress),
   ``walking/slip_per_step_m``, ``walking/steps_walked``, ``walking/episode_s``;
+* ``walking_by_mu/walk_rate_<band>`` and ``walking_by_mu/speed_mps_<band>``: the same split by
+  the episode's friction (bands :data:`MU_BANDS`), so that learning at the low-friction edge is
+  not hidden in an average dominated by dry ground;
 * ``termination/<reason>``: the share of episodes that ended for each reason (``time_limit``
   for truncation), and ``termination_count/<reason>``: how many did since training began.
 """
@@ -21,7 +24,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.envs import SUMMARY_KEY
 
-__all__ = ["WalkingMetricsCallback"]
+__all__ = ["MU_BANDS", "WalkingMetricsCallback", "mu_band"]
+
+#: Upper edges of the friction bands the walking metrics are split by (the last is open).
+MU_BANDS = (0.1, 0.15, 0.3)
 
 _AVERAGED = {
     "walking/speed_mps": "speed_mps",
@@ -60,6 +66,10 @@ class WalkingMetricsCallback(BaseCallback):
             value = float(summary[field])
             if math.isfinite(value):
                 logger.record_mean(key, value)
+        band = mu_band(float(summary["mu"]))
+        logger.record_mean(f"walking_by_mu/walk_rate_{band}", float(summary["walking"]))
+        if math.isfinite(float(summary["speed_mps"])):
+            logger.record_mean(f"walking_by_mu/speed_mps_{band}", float(summary["speed_mps"]))
         reason = summary["termination_reason"] or "time_limit"
         self.termination_counts[reason] += 1
         self._window[reason] += 1
@@ -67,3 +77,13 @@ class WalkingMetricsCallback(BaseCallback):
         for seen, count in self.termination_counts.items():  # 0 too: every curve spans the run
             logger.record(f"termination/{seen}", self._window[seen] / episodes)
             logger.record(f"termination_count/{seen}", count)
+
+
+def mu_band(mu: float) -> str:
+    """The name of the :data:`MU_BANDS` band that holds ``mu``, e.g. ``"mu_0.10-0.15"``."""
+    low = 0.0
+    for high in MU_BANDS:
+        if mu < high:
+            return f"mu_{low:.2f}-{high:.2f}"
+        low = high
+    return f"mu_{low:.2f}-"

@@ -24,7 +24,10 @@ from slippery_biped_env.hybrid import FrictionField, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.metrics import mcot_plus
 
-__all__ = ["INFO_KEYS", "SlipperyBipedEnv"]
+__all__ = ["FRICTION_DISTRIBUTIONS", "INFO_KEYS", "SlipperyBipedEnv"]
+
+#: How a ``friction`` range is drawn per episode.
+FRICTION_DISTRIBUTIONS = ("uniform", "log-uniform")
 
 #: The info keys every reset and step returns (the ``reward_*`` terms come on top).
 INFO_KEYS = (
@@ -172,6 +175,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``friction`` | ``(0.1, 1.0)`` | mu in (0, 10], or a (low, high) range drawn per episode |
     | ``friction_patches`` | ``None`` | ``(x_start, x_end, mu)`` strips (x in m, first foot at 0;
     mu in (0, 10]), a sequence of triples or an (n, 3) array |
+    | ``friction_distribution`` | ``"uniform"`` | how a ``friction`` range is drawn: ``"uniform"``
+    in mu, or ``"log-uniform"`` (uniform in log mu: as many episodes in [0.05, 0.1] as in
+    [0.5, 1], for training at the low-friction edge) |
     | ``gait`` | ``"slippery-0.30"`` | a shipped gait's name or a gait file's path |
     | ``action_mode`` | ``"residual"`` | ``"residual"`` over the reference, or ``"torque"`` |
     | ``residual_scale`` | ``10.0`` | N m per unit action in residual mode |
@@ -196,6 +202,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     - v1: the reward tracks the gait's nominal speed (``reward_speed_tracking``, weight 1)
       instead of paying for progress (weight 0), so walking faster than the gait no longer pays;
       the dynamics, observations and the other terms are those of v0.
+      Since 0.3, in both versions: ``friction_distribution`` (default ``"uniform"``, as before).
     - v0: first version (``reward_speed_tracking`` is reported, weighted 0). Since 0.2, in both
       versions: double support is simulated (both feet on the ground, each sticking, slipping or
       leaving; two-contact impacts; grazing touchdowns are no impacts), so ``info["domain"]``
@@ -209,6 +216,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self,
         friction: float | tuple[float, float] = (0.1, 1.0),
         friction_patches: Sequence[tuple[float, float, float]] | None = None,
+        friction_distribution: str = "uniform",
         gait: str = "slippery-0.30",
         action_mode: str = "residual",
         residual_scale: float = 10.0,
@@ -232,6 +240,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._friction_range = arguments.friction_range(friction)
         self._patches = arguments.friction_patches(friction_patches)
         FrictionField.of(self._friction_range[0], self._patches)  # where the strips lie
+        self.friction_distribution = arguments.choice(
+            "friction_distribution", friction_distribution, FRICTION_DISTRIBUTIONS
+        )
         arguments.choice("action_mode", action_mode, ("residual", "torque"))
         arguments.choice("reference_controller", reference_controller, ("pd", "io"))
         arguments.choice("physics", physics, tuple(BACKENDS))
@@ -320,7 +331,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             if not isinstance(friction, (int, float, np.floating, np.integer)):
                 raise ValueError(f"options['friction'] must be a number, not {friction!r}")
             low = high = arguments.friction_range(float(friction))[0]
-        self._mu = float(self.np_random.uniform(low, high)) if high > low else low
+        self._mu = self._draw_friction(low, high)
         backend = self._backend
         backend.set_ground(FrictionField.of(self._mu, self._patches))
         problem = "no attempt"
@@ -459,6 +470,14 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             self._renderer = None
 
     # ----------------------------------------------------------------- internals
+
+    def _draw_friction(self, low: float, high: float) -> float:
+        """This episode's mu from ``[low, high]`` under ``friction_distribution``."""
+        if high <= low:
+            return low
+        if self.friction_distribution == "log-uniform":
+            return float(np.exp(self.np_random.uniform(np.log(low), np.log(high))))
+        return float(self.np_random.uniform(low, high))
 
     def _start_state(self) -> tuple[np.ndarray, np.ndarray, str]:
         """The gait's pre-impact state, perturbed on the section, on a random stance leg."""

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from stable_baselines3.common.logger import configure
 
-from agents.callbacks import WalkingMetricsCallback
+from agents.callbacks import WalkingMetricsCallback, mu_band
 from agents.envs import SUMMARY_KEY, EpisodeSummary, episode_outcome
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
@@ -59,8 +59,9 @@ def test_outcomes_separate_falls_from_faults_and_the_time_limit():
     assert episode_outcome(None) == "time_limit"
 
 
-def _summary(reason, speed=0.3, mcot=0.05, slip=0.01):
+def _summary(reason, speed=0.3, mcot=0.05, slip=0.01, mu=0.5):
     return {
+        "mu": mu,
         "termination_reason": reason,
         "outcome": episode_outcome(reason),
         "walking": reason is None and speed >= 0.15,
@@ -90,12 +91,29 @@ def test_the_callback_averages_episodes_until_sb3_writes_its_logs():
     assert values["termination/time_limit"] == pytest.approx(0.5)
     assert values["termination/torso_pitch"] == pytest.approx(0.25)
     assert values["termination_count/painleve"] == 1
+    assert values["walking_by_mu/walk_rate_mu_0.30-"] == pytest.approx(0.5)
     logger.dump()  # SB3 writes and clears: the next window starts afresh, the counts go on
     callback.record_episode(_summary("painleve"))
     assert logger.name_to_value["termination/painleve"] == 1.0
     assert logger.name_to_value["termination/time_limit"] == 0.0
     assert logger.name_to_value["termination_count/painleve"] == 2
     assert logger.name_to_value["termination_count/time_limit"] == 2
+
+
+def test_walking_is_also_split_by_the_episodes_friction():
+    callback = WalkingMetricsCallback()
+    logger = configure(None, [])
+    callback.init_callback(_FakeModel(logger))
+    callback.record_episode(_summary(None, speed=0.3, mu=0.08))
+    callback.record_episode(_summary(None, speed=0.02, mu=0.09))
+    callback.record_episode(_summary(None, speed=0.3, mu=0.12))
+    callback.record_episode(_summary(None, speed=0.3, mu=1.0))
+    values = logger.name_to_value
+    assert values["walking_by_mu/walk_rate_mu_0.00-0.10"] == pytest.approx(0.5)
+    assert values["walking_by_mu/speed_mps_mu_0.00-0.10"] == pytest.approx(0.16)
+    assert values["walking_by_mu/walk_rate_mu_0.10-0.15"] == 1.0
+    assert "walking_by_mu/walk_rate_mu_0.15-0.30" not in values  # no episode there
+    assert mu_band(0.1) == "mu_0.10-0.15" and mu_band(0.3) == "mu_0.30-"
 
 
 class _FakeModel:
