@@ -15,6 +15,7 @@ from slippery_biped_env.hybrid.controller import (
 )
 from slippery_biped_env.hybrid.domains import PAPER_EDGES, Domain, edge_name
 from slippery_biped_env.hybrid.events import FAULT_REASONS, AdvanceResult, Event, Fault
+from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot
 from slippery_biped_env.hybrid.simulator import (
     HybridSimulator,
     Observation,
@@ -26,6 +27,7 @@ from slippery_biped_env.hybrid.terrain import FrictionField
 
 __all__ = [
     "FAULT_REASONS",
+    "GUARDS",
     "PAPER_EDGES",
     "AdvanceResult",
     "AffineDomainDynamics",
@@ -35,6 +37,8 @@ __all__ = [
     "Event",
     "Fault",
     "FrictionField",
+    "Guard",
+    "GuardSlot",
     "HybridSimulator",
     "Impact",
     "JointPD",

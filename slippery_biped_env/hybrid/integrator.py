@@ -35,48 +35,13 @@ from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
 from slippery_biped_env.hybrid.contact import domain_dynamics, double_support_dynamics
 from slippery_biped_env.hybrid.controller import ControlContext, Controller
 from slippery_biped_env.hybrid.domains import Domain
+from slippery_biped_env.hybrid.guards import ENTRY_STRICT, GUARDS, Guard, GuardSlot
 from slippery_biped_env.metrics import positive_power
 
-__all__ = ["ACCOUNTS", "GUARDS", "PAINLEVE_GUARD", "DomainFunctions", "build_domain_functions"]
+__all__ = ["ACCOUNTS", "DomainFunctions", "build_domain_functions"]
 
 #: Running integrals appended to (q, qd), in this order (J, J, J, m, N^2 m^2 s).
 ACCOUNTS = ("motor_work", "positive_work", "friction_work", "slip_distance", "torque_squared")
-
-#: Guard names of each domain kind, in the order the compiled functions return them.
-GUARDS: dict[str, tuple[str, ...]] = {
-    # mu lambda_z - lambda_x: lambda_x reaches +mu lambda_z, the foot starts slipping backward;
-    # mu lambda_z + lambda_x: lambda_x reaches -mu lambda_z, the foot starts slipping forward.
-    "stick": ("slip_backward", "slip_forward", "liftoff", "touchdown"),
-    # sigma xd_s: the slip velocity reaches zero; J_z D^-1 Jt^T: Painleve; sigma (x_b - x_s): the
-    # slipping foot reaches a friction-patch boundary.
-    "slip": ("stop", "liftoff", "painleve", "touchdown", "patch"),
-    "flight": ("stance_touchdown", "touchdown"),
-    # Double support, per foot (stance foot first, then the other): the cone guards of a sticking
-    # foot, the slip-velocity and patch guards of a slipping one (each 1 where it does not apply),
-    # the normal force; then det A of the two-contact problem (the Painleve quantity).
-    "double": (
-        *(
-            f"{name}_{foot}"
-            for foot in ("stance", "other")
-            for name in ("slip_backward", "slip_forward", "stop", "liftoff", "patch")
-        ),
-        "painleve",
-    ),
-}
-
-#: Index of the Painleve quantity J_z D^-1 Jt^T among the slip guards.
-PAINLEVE_GUARD = GUARDS["slip"].index("painleve")
-#: Index of det A, the two-contact Painleve quantity, among the double-support guards.
-DOUBLE_PAINLEVE_GUARD = GUARDS["double"].index("painleve")
-
-#: Guards that may start at zero when their domain is entered but must be positive once it has
-#: run for one step (the foot must then slide in its direction, the force must push); any other
-#: guard changes sign only by crossing. Touchdown guards are excluded: a foot that has just left
-#: the ground starts at zero height, and its upward velocity is checked at the impact itself.
-ENTRY_STRICT: dict[str, np.ndarray] = {
-    kind: np.array([not name.endswith("touchdown") for name in names])
-    for kind, names in GUARDS.items()
-}
 
 #: Representative domain of each kind (slip is built once with sigma as an input, double support
 #: once with each foot's mode as an input).
@@ -128,7 +93,8 @@ class DomainFunctions:
     observe: CompiledFunction
 
     @property
-    def guard_names(self) -> tuple[str, ...]:
+    def guards(self) -> tuple[GuardSlot, ...]:
+        """What each entry of the guard outputs watches (:data:`.guards.GUARDS`)."""
         return GUARDS[self.kind]
 
     @property
@@ -178,6 +144,15 @@ def build_domain_functions(
         key: DomainFunctions(key[0], key[1], *compiled[3 * i : 3 * i + 3])
         for i, key in enumerate(keys)
     }
+
+
+def _guard_vector(kind: str, values: dict[Guard | GuardSlot, ca.SX]) -> ca.SX:
+    """The guard expressions of domain ``kind`` (keyed by :class:`Guard` or :class:`GuardSlot`)
+    stacked in the order of :data:`.guards.GUARDS`, which every reader of the vector follows."""
+    slots = {key if isinstance(key, GuardSlot) else GuardSlot(key): v for key, v in values.items()}
+    if set(slots) != set(GUARDS[kind]):
+        raise AssertionError(f"the {kind} guards built do not match the guard table")
+    return ca.vertcat(*(slots[slot] for slot in GUARDS[kind]))
 
 
 def _saturate(torque: ca.SX, low: ca.DM, high: ca.DM) -> ca.SX:
@@ -268,32 +243,37 @@ def _closed_loop(
         slip_speed,
         ca.sumsqr(applied),
     )
+    values: dict[Guard | GuardSlot, ca.SX]
     if domain.kind == "stick":
-        guards = ca.vertcat(
-            mu * force[1] - force[0], mu * force[1] + force[0], force[1], swing.position[1]
-        )
+        values = {
+            Guard.SLIP_BACKWARD: mu * force[1] - force[0],
+            Guard.SLIP_FORWARD: mu * force[1] + force[0],
+            Guard.LIFTOFF: force[1],
+            Guard.TOUCHDOWN: swing.position[1],
+        }
     elif domain.kind == "slip":
-        guards = ca.vertcat(
-            slip_speed,
-            force[1],
-            dynamics.painleve,
-            swing.position[1],
-            sigma * (boundary - stance.position[0]),
-        )
+        values = {
+            Guard.STOP: slip_speed,
+            Guard.LIFTOFF: force[1],
+            Guard.PAINLEVE: dynamics.painleve,
+            Guard.TOUCHDOWN: swing.position[1],
+            Guard.PATCH: sigma * (boundary - stance.position[0]),
+        }
     elif domain is Domain.DOUBLE:
-        per_foot = []
+        values = {GuardSlot(Guard.PAINLEVE): dynamics.painleve}
         for i, foot in enumerate((stance, swing)):
-            force_x, force_z, sticking = force[2 * i], force[2 * i + 1], stick[i]
-            per_foot += [
-                ca.if_else(sticking > 0.5, mu[i] * force_z - force_x, 1),
-                ca.if_else(sticking > 0.5, mu[i] * force_z + force_x, 1),
-                ca.if_else(sticking > 0.5, 1, sigma[i] * foot.velocity[0]),
-                force_z,
-                ca.if_else(sticking > 0.5, 1, sigma[i] * (boundary[i] - foot.position[0])),
-            ]
-        guards = ca.vertcat(*per_foot, dynamics.painleve)
+            force_x, force_z, sticking = force[2 * i], force[2 * i + 1], stick[i] > 0.5
+            per_foot = {
+                Guard.SLIP_BACKWARD: ca.if_else(sticking, mu[i] * force_z - force_x, 1),
+                Guard.SLIP_FORWARD: ca.if_else(sticking, mu[i] * force_z + force_x, 1),
+                Guard.STOP: ca.if_else(sticking, 1, sigma[i] * foot.velocity[0]),
+                Guard.LIFTOFF: force_z,
+                Guard.PATCH: ca.if_else(sticking, 1, sigma[i] * (boundary[i] - foot.position[0])),
+            }
+            values.update({GuardSlot(guard, i): value for guard, value in per_foot.items()})
     else:
-        guards = ca.vertcat(stance.position[1], swing.position[1])
+        values = {Guard.STANCE_TOUCHDOWN: stance.position[1], Guard.TOUCHDOWN: swing.position[1]}
+    guards = _guard_vector(domain.kind, values)
     feet_acceleration = ca.vertcat(
         stance.jacobian @ qdd + stance.jacobian_dot_qd, swing.jacobian @ qdd + swing.jacobian_dot_qd
     )

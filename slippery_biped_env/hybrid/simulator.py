@@ -1,10 +1,8 @@
 """Event-driven simulation of the biped's stick/slip/flight hybrid dynamics (paper Section II).
 
 Between events the state follows the closed-loop ODE of the current contact domain, integrated
-by compiled, error-controlled Dormand-Prince steps (:mod:`.integrator`). After every call the
-guards are scanned for a sign change; the first one is located by Brent's method on the length of
-the step in which it happened, so an event time is as accurate as the integrator, not as coarse
-as its step. At the
+by compiled, error-controlled Dormand-Prince steps (:mod:`.integrator`); :mod:`.stepping` adapts
+the step and locates the first guard zero (:mod:`.guards` names what each guard watches). At the
 event the simulator applies the transition of the paper's graph:
 
 * ``0->s``: a cone guard reached zero; the foot slides in the direction the friction force can
@@ -20,7 +18,8 @@ event the simulator applies the transition of the paper's graph:
   down is a grazing contact, not an impact.
 
 What happens at each event is decided by the pure functions of :mod:`.decisions`; this class
-carries the decisions out, keeps the state, and steps between events.
+carries the decisions out and keeps the state. The event log with its Zeno window is
+:mod:`.eventlog`, the substep recording :mod:`.recording`.
 
 Every entry into a domain is checked algebraically first (forces inside the cone, positive normal
 force, a consistent slip direction, a positive Painleve quantity), so a guard that starts at zero or
@@ -36,7 +35,6 @@ from dataclasses import dataclass, replace
 from typing import NoReturn
 
 import numpy as np
-from scipy.optimize import brentq
 
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid.contact import contact_impulse
@@ -53,23 +51,28 @@ from slippery_biped_env.hybrid.decisions import (
 from slippery_biped_env.hybrid.domains import Domain, FootModes, edge_name
 from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.events import AdvanceResult, Event, Fault
-from slippery_biped_env.hybrid.integrator import (
-    ACCOUNTS,
+from slippery_biped_env.hybrid.guards import (
     DOUBLE_PAINLEVE_GUARD,
     PAINLEVE_GUARD,
-    DomainFunctions,
-    build_domain_functions,
+    Guard,
+    GuardSlot,
 )
+from slippery_biped_env.hybrid.integrator import ACCOUNTS, DomainFunctions, build_domain_functions
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
+from slippery_biped_env.hybrid.stepping import EventStepper
 from slippery_biped_env.hybrid.terrain import FrictionField
 
 __all__ = ["HybridSimulator", "Observation", "SimulationFault", "SimulatorState", "Trajectory"]
 
 _FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
-_NO_HITS = np.zeros(0, dtype=np.intp)
 _GROUND_TOL = GROUND_TOL  # m and m/s: how far a start may be from the contact it claims
 _AIRBORNE: FootModes = (Domain.FLIGHT, Domain.FLIGHT)
-_MAX_STALLS = 20  # guards handled at the same instant without leaving it: a stall
+#: The mode a foot takes, by continuity, when one of these guards of its fires.
+_FORCED_MODES = {
+    Guard.LIFTOFF: Domain.FLIGHT,
+    Guard.SLIP_BACKWARD: Domain.SLIP_BACKWARD,
+    Guard.SLIP_FORWARD: Domain.SLIP_FORWARD,
+}
 
 
 class SimulationFault(RuntimeError):
@@ -205,8 +208,12 @@ class HybridSimulator:
         self.tolerance = float(tolerance)
         if not (0 < self.tolerance < 1 and 0 < self.min_substep <= self.max_substep):
             raise ValueError("need 0 < tolerance < 1 and 0 < min_substep <= max_substep")
-        self._h = self.max_substep
         self.substeps_per_call = int(substeps_per_call)
+        self._stepper = EventStepper(
+            max_substep=self.max_substep,
+            min_substep=self.min_substep,
+            substeps_per_call=self.substeps_per_call,
+        )
         self.simulate_flight = simulate_flight
         self.zeno_window = float(zeno_window)
         self.zeno_max_events = int(zeno_max_events)
@@ -237,15 +244,11 @@ class HybridSimulator:
         self._modes: FootModes = (Domain.STICK, Domain.FLIGHT)
         self._mu_feet = np.full(2, self.friction.default_mu)
         self._boundaries = np.full(2, _FAR)
-        self._guards = np.ones(len(self._domain_functions().guard_names))
+        self._stepper.guards = np.ones(len(self._domain_functions().guards))
         self._impact_loss = 0.0
         self._log_book = EventLog(zeno_window, zeno_max_events)
         self._fault: Fault | None = None
         self._recorder = TrajectoryRecorder(self._n, record)
-        #: Index of a touchdown guard whose foot is known to rise from ground level although it
-        #: is not yet seen above it (round-off): it may stay non-positive until it turns positive.
-        self._separating: int | None = None
-        self._stalled, self._last_handled_time = 0, math.nan  # repeated events at one instant
         self._is_reset = False
 
     # ----------------------------------------------------------------- state and accessors
@@ -361,23 +364,23 @@ class HybridSimulator:
         return SimulatorState(
             state=self._x.copy(),
             time=self._time,
-            step_size=self._h,
+            step_size=self._stepper.step_length,
             held=self._held.copy(),
             stance_leg=self._stance,
             domain=self._domain,
             modes=self._modes,
             mu_feet=self._mu_feet.copy(),
             boundaries=self._boundaries.copy(),
-            guards=self._guards.copy(),
+            guards=self._stepper.guards.copy(),
             impact_loss=self._impact_loss,
             friction=self.friction,
             parameters=self._parameters.copy(),
             events=tuple(self._log_book.events),
             recent_events=self._log_book.recent,
             fault=self._fault,
-            separating=self._separating,
-            stalled=self._stalled,
-            last_handled_time=self._last_handled_time,
+            separating=self._stepper.separating,
+            stalled=self._stepper.stalls,
+            last_handled_time=self._stepper.last_event_time,
             is_reset=self._is_reset,
         )
 
@@ -389,18 +392,19 @@ class HybridSimulator:
         if state.state.shape != self._x.shape or state.parameters.shape != self._parameters.shape:
             raise ValueError("the state belongs to a simulator of another model or controller")
         self._x = state.state.copy()
-        self._time, self._h = state.time, state.step_size
+        self._time, self._stepper.step_length = state.time, state.step_size
         self._held = state.held.copy()
         self._stance, self._domain, self._modes = state.stance_leg, state.domain, state.modes
         self._mu_feet, self._boundaries = state.mu_feet.copy(), state.boundaries.copy()
-        self._guards = state.guards.copy()
+        self._stepper.guards = state.guards.copy()
         self._impact_loss = state.impact_loss
         self.friction = state.friction
         self._parameters = state.parameters.copy()
         self._log_book.restore(list(state.events), state.recent_events)
         self._fault = state.fault
-        self._separating, self._stalled = state.separating, state.stalled
-        self._last_handled_time, self._is_reset = state.last_handled_time, state.is_reset
+        stepper = self._stepper
+        stepper.separating, stepper.stalls = state.separating, state.stalled
+        stepper.last_event_time, self._is_reset = state.last_handled_time, state.is_reset
         self._recorder.clear()
         self._record_sample()
 
@@ -489,7 +493,7 @@ class HybridSimulator:
     def _begin(self, q: np.ndarray, qd: np.ndarray, stance_leg: str, time: float) -> None:
         self._x = np.concatenate([q, qd, np.zeros(len(ACCOUNTS))])
         self._time = float(time)
-        self._h = self.max_substep  # a run must not depend on the step size of the last one
+        self._stepper.restart()  # a run must not depend on the step size of the last one
         self._held = np.zeros(self._m)
         self._boundaries[:] = _FAR
         self._mu_feet[:] = self.friction.default_mu
@@ -500,7 +504,6 @@ class HybridSimulator:
         self._log_book.clear()
         self._fault = None
         self._recorder.clear()
-        self._separating = None
         self._is_reset = True
         self._record_sample()
 
@@ -546,163 +549,61 @@ class HybridSimulator:
         )
 
     def _integrate_until(self, end_time: float) -> None:
-        """One compiled call of ``substeps_per_call`` steps, or up to the first event in it.
-
-        The step length adapts between calls: a call whose error estimate exceeds the tolerance
-        (before its first event) is repeated with shorter steps; a comfortable one lets the next
-        call take longer ones, up to ``max_substep``.
-        """
-        functions = self._domain_functions()
-        integrate = functions.integrate
-        n_sub = self.substeps_per_call
-        while True:
-            h = min(self._h, self.max_substep, (end_time - self._time) / n_sub)
-            self._load_inputs(integrate, self._x, h)
-            integrate.evaluate()
-            states, guards, errors = integrate.outputs
-            crossed = guards <= 0
-            if crossed.any():  # (the common case, every guard positive throughout, skips this)
-                # After the first step every guard must be positive, except a touchdown guard that
-                # entered at zero; later, a guard fires when it goes from positive to non-positive.
-                crossed[:, 0] &= (self._guards > 0) | functions.entry_strict
-                crossed[:, 1:] &= guards[:, :-1] > 0
-                hits = np.flatnonzero(crossed.any(axis=0))
-            else:
-                hits = _NO_HITS
-            checked = n_sub if hits.size == 0 else int(hits[0]) + 1
-            lifting = functions.entry_strict | (self._guards > 0) | (guards[:, 0] > 0)
-            if self._separating is not None:  # a foot known to rise, below round-off so far
-                lifting[self._separating] = True
-            if not lifting.all() and (hits.size == 0 or hits[0] > 0):
-                # A foot that entered at ground level (just lifted off) is back at or below it
-                # after one step: it returns within that step. Shorten the step until the foot
-                # is seen above the ground, so that its next landing is located like any other.
-                if h > self.min_substep:
-                    self._h = max(self.min_substep, 0.2 * h)
-                    continue
-                # A foot that cannot be seen above the ground is on it: a grazing contact (or, if
-                # it moves down, a landing), decided like any touchdown.
-                self._handle(functions.guard_names[int(np.flatnonzero(~lifting)[0])])
-                return
-            worst = float(errors[0, :checked].max())
-            # The compiled error norm (an fmax) skips a NaN; a NaN state stays NaN once it appears.
-            if not np.isfinite(states[:, checked - 1]).all():
-                worst = math.nan
-            if worst <= 1.0:  # NaN fails this test
-                break
-            if h <= self.min_substep:
-                if not np.isfinite(worst):
-                    self._set_fault("non_finite", "the state or a guard became NaN or infinite")
-                else:
-                    self._set_fault(
-                        "step_underflow",
-                        f"the error tolerance cannot be met with steps of {h:.1e} s (contact "
-                        f"force {self.observe().contact_force} N)",
-                    )
-                return
-            shrink = 0.2 if not np.isfinite(worst) else max(0.2, 0.9 * worst ** (-0.2))
-            self._h = max(self.min_substep, h * shrink)
-        growth = 5.0 if worst == 0 else min(5.0, 0.9 * worst ** (-0.2))
-        limited_by_end = h < self._h  # a short remainder, not the error, set this step
-        self._h = min(self.max_substep, max(self._h, h * growth) if limited_by_end else h * growth)
-        if self._separating is not None and guards[self._separating, checked - 1] > 0:
-            self._separating = None  # the rising foot is seen above the ground
-        if hits.size == 0:
-            self._recorder.steps(self._time, h, states, self._stance, self._domain)
-            self._x = states[:, -1].copy()
-            self._time += n_sub * h
-            self._guards = guards[:, -1].copy()
-            return
-        k = int(hits[0])
-        self._recorder.steps(self._time, h, states[:, :k], self._stance, self._domain)
-        start = self._x if k == 0 else states[:, k - 1].copy()
-        self._x = start.copy()
-        self._time += k * h
-        if k > 0:
-            self._guards = guards[:, k - 1].copy()
-        self._locate_and_handle(functions, start, h, np.flatnonzero(crossed[:, k]))
-
-    def _locate_and_handle(
-        self, functions: DomainFunctions, start: np.ndarray, h: float, candidates: np.ndarray
-    ) -> None:
-        """Find the earliest guard zero in (0, h] and take that event."""
-        step = functions.step
-        self._load_inputs(step, start, 0.0)
-        step_length = step.arg.h
-
-        def guard_after(length: float, index: int) -> float:
-            step_length[0] = length
-            step.evaluate()
-            return float(step.outputs[1][index])
-
-        roots = {}
-        for index in (int(i) for i in candidates):
-            # The compiled loop and the single step round differently, so a guard that is ~0 at
-            # either end of the step may show no sign change here: the zero is at that end.
-            if guard_after(0.0, index) <= 0:
-                roots[index] = 0.0
-            elif guard_after(h, index) > 0:
-                roots[index] = h
-            else:
-                roots[index] = brentq(
-                    guard_after, 0.0, h, args=(index,), xtol=1e-15, rtol=4 * np.finfo(float).eps
-                )
-        index = min(roots, key=lambda i: (roots[i], i))
-        if roots[index] == 0.0 and self._time == self._last_handled_time:
-            self._stalled += 1
-            if self._stalled > _MAX_STALLS:
-                self._set_fault(
-                    "stalled",
-                    f"the {functions.guard_names[index]!r} guard keeps firing at t = "
-                    f"{self._time:.9f} s without a transition that clears it",
-                )
-        else:
-            self._stalled = 0
-        self._last_handled_time = self._time
-        step_length[0] = roots[index]
-        step.evaluate()
-        self._x = step.outputs[0].copy()
-        self._guards = step.outputs[1].copy()
-        self._time += roots[index]
-        self._record_sample()
-        self._handle(functions.guard_names[index])
-
-    def _handle(self, guard: str) -> None:
-        domain = self._domain
-        if domain is Domain.DOUBLE:
-            if guard == "painleve":
-                self._set_fault("painleve", "det A of the two-contact slip problem reached zero")
-            name, _, foot = guard.rpartition("_")
-            index = 0 if foot == "stance" else 1
-            if name == "patch":
-                self._cross_patch_double(index)
-            forced = {
-                "liftoff": Domain.FLIGHT,
-                "slip_backward": Domain.SLIP_BACKWARD,
-                "slip_forward": Domain.SLIP_FORWARD,
-            }
-            self._resolve_contacts(
-                stopped=index if name == "stop" else None,
-                always_log=False,
-                forced={index: forced[name]} if name in forced else None,
+        """One compiled call towards ``end_time`` (:class:`.stepping.EventStepper`), then the
+        transition of the guard that reached zero in it, if one did."""
+        outcome = self._stepper.advance(
+            self._domain_functions(), self._load_inputs, self._x, self._time, end_time
+        )
+        if outcome.substeps.shape[1]:
+            self._recorder.steps(
+                outcome.start_time,
+                outcome.step_length,
+                outcome.substeps,
+                self._stance,
+                self._domain,
             )
-        elif guard in ("slip_backward", "slip_forward"):
-            # Continuity: at the cone boundary the slip solution equals the stick solution.
-            self._enter(Domain.slip(-1 if guard == "slip_backward" else 1), domain)
-        elif guard == "stop":
-            self._resolve_at_rest(domain, smooth_edge=True)
-        elif guard == "liftoff":
-            self._liftoff(domain)
-        elif guard == "painleve":
+        self._x, self._time = outcome.state.copy(), outcome.time
+        if outcome.fault is not None:
+            reason, detail = outcome.fault
+            if reason == "step_underflow":
+                detail += f" (contact force {self.observe().contact_force} N)"
+            self._set_fault(reason, detail)
+        if outcome.located:
+            self._record_sample()
+        if outcome.guard is not None:
+            self._handle(outcome.guard)
+
+    def _handle(self, slot: GuardSlot) -> None:
+        """Take the transition of the guard that reached zero (see the module docstring)."""
+        guard, domain = slot.guard, self._domain
+        if guard is Guard.PAINLEVE:
+            if domain is Domain.DOUBLE:
+                self._set_fault("painleve", "det A of the two-contact slip problem reached zero")
             self._set_fault("painleve", "J_z D^-1 Jt^T reached zero during slip")
-        elif guard == "touchdown":
+        elif domain is Domain.DOUBLE:
+            assert slot.foot is not None  # every other double-support guard is a foot's
+            if guard is Guard.PATCH:
+                self._cross_patch_double(slot.foot)
+            self._resolve_contacts(
+                stopped=slot.foot if guard is Guard.STOP else None,
+                always_log=False,
+                forced={slot.foot: _FORCED_MODES[guard]} if guard in _FORCED_MODES else None,
+            )
+        elif guard in (Guard.SLIP_BACKWARD, Guard.SLIP_FORWARD):
+            # Continuity: at the cone boundary the slip solution equals the stick solution.
+            self._enter(_FORCED_MODES[guard], domain)
+        elif guard is Guard.STOP:
+            self._resolve_at_rest(domain, smooth_edge=True)
+        elif guard is Guard.LIFTOFF:
+            self._liftoff(domain)
+        elif guard is Guard.TOUCHDOWN:
             self._touchdown(self.swing_leg)
-        elif guard == "stance_touchdown":
+        elif guard is Guard.STANCE_TOUCHDOWN:
             self._touchdown(self._stance)
-        elif guard == "patch":
+        elif guard is Guard.PATCH:
             self._cross_patch()
-        else:  # pragma: no cover - the guard tables and this method are kept together
-            raise AssertionError(f"unhandled guard {guard!r}")
+        else:  # pragma: no cover - every Guard is handled above
+            raise AssertionError(f"unhandled guard {slot.name!r} in {domain}")
 
     # ----------------------------------------------------------------- transitions
 
@@ -904,8 +805,8 @@ class HybridSimulator:
         )
         if rising:  # it leaves again at once: no contact, no event
             self._refresh_guards()
-            guard = "touchdown" if foot == 1 else "stance_touchdown"
-            self._separating = self._domain_functions().guard_names.index(guard)
+            guard = GuardSlot(Guard.TOUCHDOWN if foot == 1 else Guard.STANCE_TOUCHDOWN)
+            self._stepper.separating = self._domain_functions().guards.index(guard)
         elif self._domain is Domain.FLIGHT:  # resting on the ground and pressing: single support
             self._stance = landing_leg
             self._domain = Domain.STICK  # (on the ground now; it may slide)
@@ -1064,7 +965,7 @@ class HybridSimulator:
             self._set_fault("non_finite", f"non-finite torque or acceleration: {observation}")
 
     def _refresh_guards(self) -> None:
-        self._guards = self._observe(self._domain, self._held).guards
+        self._stepper.guards = self._observe(self._domain, self._held).guards
 
     def _project_to_contacts(
         self, terms, on_ground: tuple[bool, bool], stopped: int | None
@@ -1129,7 +1030,7 @@ class HybridSimulator:
             modes_before=before.modes,
             modes_after=self.foot_modes,
         )
-        self._separating = None  # guards are re-read after every event
+        self._stepper.separating = None  # guards are re-read after every event
         zeno = self._log_book.append(event)
         if zeno is not None:
             self._set_fault("zeno", zeno)
