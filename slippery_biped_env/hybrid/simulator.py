@@ -59,6 +59,7 @@ from slippery_biped_env.hybrid.guards import (
 )
 from slippery_biped_env.hybrid.integrator import ACCOUNTS, DomainFunctions, build_domain_functions
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
+from slippery_biped_env.hybrid.state import Observation, SimulationFault, SimulatorState
 from slippery_biped_env.hybrid.stepping import EventStepper
 from slippery_biped_env.hybrid.terrain import FrictionField
 
@@ -75,64 +76,8 @@ _FORCED_MODES = {
 }
 
 
-class SimulationFault(RuntimeError):
-    """Raised when advancing a simulation that a fault has already ended."""
-
-
 class _Halt(Exception):
     """Unwinds a transition in progress once a fault is set (caught at the public entry points)."""
-
-
-@dataclass(frozen=True)
-class Observation:
-    """Quantities at the current state (torques in stance order, after saturation)."""
-
-    torque: np.ndarray  # N m, applied (controller + held input, saturated)
-    reference_torque: np.ndarray  # N m, the controller alone, saturated
-    contact_forces: np.ndarray  # (2, 2): (lambda_x, lambda_z) of the stance foot, the other, N
-    guards: np.ndarray
-    qdd: np.ndarray  # MuJoCo dof order
-    feet_acceleration: np.ndarray  # (2, 2): (x, z) of each foot, J qdd + Jdot qd, m/s^2
-
-    @property
-    def contact_force(self) -> np.ndarray:
-        """(lambda_x, lambda_z) at the stance foot, N."""
-        return self.contact_forces[0]
-
-    @property
-    def foot_acceleration(self) -> np.ndarray:
-        """(x, z) acceleration of the stance foot, m/s^2."""
-        return self.feet_acceleration[0]
-
-
-@dataclass(frozen=True)
-class SimulatorState:
-    """Everything that determines the rest of a simulation (like MuJoCo's ``mj_getState``).
-
-    Restoring it with :meth:`HybridSimulator.set_state` continues bit for bit as the original
-    would have. Plain numbers, arrays and the simulator's own records: it pickles.
-    """
-
-    state: np.ndarray  # (q, qd, running integrals)
-    time: float
-    step_size: float  # the adaptive step the next call starts from
-    held: np.ndarray
-    stance_leg: str
-    domain: Domain
-    modes: FootModes
-    mu_feet: np.ndarray
-    boundaries: np.ndarray
-    guards: np.ndarray
-    impact_loss: float
-    friction: FrictionField
-    parameters: np.ndarray
-    events: tuple[Event, ...]
-    recent_events: tuple[tuple[float, str], ...]
-    fault: Fault | None
-    separating: int | None
-    stalled: int
-    last_handled_time: float
-    is_reset: bool
 
 
 @dataclass(frozen=True)
