@@ -10,7 +10,7 @@ The run directory holds ``config.json`` (the resolved configuration and the comm
 ``tb/`` (TensorBoard: SB3's losses plus fall rate, MCOT+, speed, slip per step and termination
 reasons), ``checkpoints/step_<N>/`` (every ``--checkpoint-every`` steps and on SIGINT/SIGTERM,
 which end the run after the current rollout) and, when training completes, ``policy/``: the
-policy as safetensors + JSON with its card, loadable without unpickling
+policy as safetensors + JSON with its card and learning curves, loadable without unpickling
 (``agents.checkpoints.load_policy``). ``--export-shipped`` also writes it to
 ``agents/shipped/<agent>/``. Every agent's defaults live in ``agents.builders.AGENTS``.
 """
@@ -37,6 +37,7 @@ from agents.builders import AGENTS, agent_name, build_model, hyperparameters, st
 from agents.callbacks import WalkingMetricsCallback
 from agents.cards import write_card
 from agents.checkpoints import SHIPPED_DIR, export_policy
+from agents.curves import export_learning_curves
 from agents.envs import make_vec_env
 from agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
 from slippery_biped_env.envs import LATEST_ENV_ID
@@ -291,6 +292,7 @@ def main(args: Args) -> int:
             training=training,
             vec_normalize=model.get_vec_normalize_env(),
         )
+        export_learning_curves(run_dir, target)
         write_card(target)
         print(f"exported {target}")
     venv.close()

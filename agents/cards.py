@@ -75,6 +75,13 @@ def card_text(
         hyperparameters,
         "```",
         "",
+        "## Learning curves",
+        "",
+        "`learning_curves.png` (walk rate and speed per friction band, MCOT+, fall and fault rate"
+        " of the training episodes) and `learning_curves.csv` (every logged point) beside this"
+        " card; `python -m agents.curves <run-dir> <folder>` redraws them from a run's TensorBoard"
+        " logs.",
+        "",
         "## Evaluation",
         "",
         evaluation or _PENDING,

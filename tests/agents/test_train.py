@@ -69,6 +69,9 @@ def test_a_tiny_run_trains_checkpoints_and_exports(tmp_path, algorithm, action_m
     assert policy.config["training"]["num_timesteps"] == total
     assert policy.config["training"]["commands"] == config["commands"]
     assert "python train.py" in (run / "policy" / "card.md").read_text()
+    curves = (run / "policy" / "learning_curves.csv").read_text().splitlines()
+    assert curves[0] == "step,tag,value"  # (a tiny run may not have finished an episode)
+    assert (run / "policy" / "learning_curves.png").is_file()
     action, _ = policy.predict([0.86] + [0.0] * 14)
     assert action.shape == (4,)
 
