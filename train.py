@@ -40,7 +40,12 @@ from agents.checkpoints import SHIPPED_DIR, export_policy
 from agents.curves import export_learning_curves
 from agents.envs import make_vec_env
 from agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
+from agents.warm_start import clone_into, expert_rollouts
 from slippery_biped_env.envs import LATEST_ENV_ID
+
+#: First episode seed of the warm start's demonstrations (training episodes count from --seed,
+#: evaluation episodes from 1000: these overlap neither).
+DEMONSTRATION_SEED = 100_000
 
 
 @dataclass
@@ -55,6 +60,12 @@ class Args:
     """range of the friction coefficient mu, drawn per episode (low high)"""
     friction_distribution: Literal["uniform", "log-uniform"] = "uniform"
     """how mu is drawn from --friction: uniformly, or uniformly in log mu (more low-mu episodes)"""
+    warm_start: Literal["none", "io"] = "none"
+    """kick-start a residual agent by cloning this reference controller's residual over the env's
+    own (agents.warm_start): 'io' makes a PD-residual agent start out walking like IO does"""
+    warm_start_steps: int = 20_000
+    """env steps of expert demonstrations for --warm-start (apart from --total-timesteps, which
+    counts the RL steps)"""
     total_timesteps: int | None = None
     """env steps in all, resumed ones included (default: the agent's budget, 1M PPO, 300k SAC)"""
     n_envs: int | None = None
@@ -99,6 +110,10 @@ def resolve(args: Args) -> dict[str, Any]:
     low, high = args.friction
     if not 0 < low <= high:
         raise ValueError(f"--friction needs 0 < low <= high, not {args.friction}")
+    if args.warm_start != "none" and args.action_mode != "residual":
+        raise ValueError("--warm-start clones a residual: it needs --action-mode residual")
+    if args.warm_start != "none" and args.warm_start_steps < 1:
+        raise ValueError(f"--warm-start-steps must be at least 1, not {args.warm_start_steps}")
     resolved = hyperparameters(name, _json_object(args.hyperparameters, "--hyperparameters"))
     n_envs = recipe.n_envs if args.n_envs is None else args.n_envs
     if n_envs < 1:
@@ -130,6 +145,9 @@ def resolve(args: Args) -> dict[str, Any]:
         if args.normalize_reward is None
         else args.normalize_reward,
         "vec_env": args.vec_env,
+        "warm_start": None
+        if args.warm_start == "none"
+        else {"expert": args.warm_start, "steps": args.warm_start_steps},
         "checkpoint_every": args.checkpoint_every,
         "device": args.device,
         "run_dir": str(args.run_dir or Path("runs") / f"{name}-seed{args.seed}-{stamp}"),
@@ -193,6 +211,23 @@ def configure(args: Args) -> tuple[dict[str, Any], Path | None]:
     return config, checkpoint
 
 
+def warm_start(model: Any, config: dict[str, Any], progress_bar: bool) -> float:
+    """Clone the expert's residual into the fresh ``model`` (:mod:`agents.warm_start`); returns
+    the fit's final mean squared error (actions in [-1, 1])."""
+    expert, steps = config["warm_start"]["expert"], config["warm_start"]["steps"]
+    demonstrations = expert_rollouts(
+        config["env_id"],
+        config["env_kwargs"],
+        expert,
+        steps,
+        seed=DEMONSTRATION_SEED + config["seed"],
+        progress_bar=progress_bar,
+    )
+    mse = clone_into(model, demonstrations, seed=config["seed"])[-1]
+    print(f"warm start: {steps:,} steps of the {expert} reference cloned, mse {mse:.2e}")
+    return mse
+
+
 def main(args: Args) -> int:
     try:
         config, checkpoint = configure(args)
@@ -227,6 +262,9 @@ def main(args: Args) -> int:
             device=config["device"],
         )
         wall_before_s = 0.0
+        if config.get("warm_start"):
+            config["warm_start"]["clone_mse"] = warm_start(model, config, args.progress_bar)
+            (run_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
     else:
         model = RunCheckpoints.load(
             checkpoint,
@@ -276,6 +314,7 @@ def main(args: Args) -> int:
         "n_envs": config["n_envs"],
         "hyperparameters": config["hyperparameters"],
         "normalize_reward": config["normalize_reward"],
+        "warm_start": config.get("warm_start"),
         "versions": config["versions"],
         "machine": config["machine"],
     }

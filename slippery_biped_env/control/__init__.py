@@ -7,6 +7,8 @@ from slippery_biped_env.control.bezier import (
     bezier_second_derivative,
 )
 from slippery_biped_env.control.controllers import (
+    DEFAULT_PD_GAINS,
+    REFERENCE_CONTROLLERS,
     InputOutputLinearizing,
     OutputPD,
     gait_parameter_vector,
@@ -19,7 +21,9 @@ from slippery_biped_env.control.virtual_constraints import (
 )
 
 __all__ = [
+    "DEFAULT_PD_GAINS",
     "PHASES",
+    "REFERENCE_CONTROLLERS",
     "InputOutputLinearizing",
     "OutputPD",
     "OutputTerms",

@@ -25,7 +25,18 @@ from slippery_biped_env.control.bezier import alpha_matrix
 from slippery_biped_env.control.virtual_constraints import PHASES, OutputTerms, VirtualConstraints
 from slippery_biped_env.hybrid.controller import ControlContext
 
-__all__ = ["InputOutputLinearizing", "OutputPD", "gait_parameter_vector"]
+__all__ = [
+    "DEFAULT_PD_GAINS",
+    "REFERENCE_CONTROLLERS",
+    "InputOutputLinearizing",
+    "OutputPD",
+    "gait_parameter_vector",
+]
+
+#: (Kp in N m/rad, Kd in N m s/rad) of the PD reference on the outputs: the robot's own gains.
+DEFAULT_PD_GAINS = (600.0, 40.0)
+#: The reference controllers, by name: "pd" (the robot's) and "io" (IO-linearising).
+REFERENCE_CONTROLLERS = ("pd", "io")
 
 N_OUTPUTS = 4
 BEZIER_DEGREE = 4
@@ -89,8 +100,8 @@ class OutputPD(_HZDController):
         alpha: np.ndarray,
         p0: float,
         p1: float,
-        kp: float = 600.0,
-        kd: float = 40.0,
+        kp: float = DEFAULT_PD_GAINS[0],
+        kd: float = DEFAULT_PD_GAINS[1],
         phase: str = "linear",
     ):
         super().__init__(alpha, p0, p1, (kp, kd), phase)

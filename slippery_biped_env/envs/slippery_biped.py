@@ -11,7 +11,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 
-from slippery_biped_env.control import InputOutputLinearizing, OutputPD
+from slippery_biped_env.control import DEFAULT_PD_GAINS, REFERENCE_CONTROLLERS
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs import arguments
 from slippery_biped_env.envs.backend import BACKENDS, PhysicsBackend, make_backend
@@ -221,7 +221,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         action_mode: str = "residual",
         residual_scale: float = 10.0,
         reference_controller: str = "pd",
-        pd_gains: tuple[float, float] = (600.0, 40.0),
+        pd_gains: tuple[float, float] = DEFAULT_PD_GAINS,
         io_epsilon: float = 20.0,
         control_period: float = 0.01,
         reset_noise_scale: float = 0.005,
@@ -244,7 +244,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "friction_distribution", friction_distribution, FRICTION_DISTRIBUTIONS
         )
         arguments.choice("action_mode", action_mode, ("residual", "torque"))
-        arguments.choice("reference_controller", reference_controller, ("pd", "io"))
+        arguments.choice("reference_controller", reference_controller, REFERENCE_CONTROLLERS)
         arguments.choice("physics", physics, tuple(BACKENDS))
         residual_scale = arguments.positive_number("residual_scale", residual_scale)
         control_period = arguments.positive_number("control_period", control_period)
@@ -280,15 +280,18 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         biped = BipedDynamics.from_robot(self.gait.robot)
         if render_mode == "rgb_array":
             arguments.fits_framebuffer(self._render_size, biped.mjmodel)
-        alpha, p0, p1 = self.gait.controller_gait()
+        _, p0, p1 = self.gait.controller_gait()
         phase = self.gait.phase_variable
         controller: Controller
         if action_mode == "torque":
             controller = PassiveController()
-        elif reference_controller == "pd":
-            controller = OutputPD(alpha, p0, p1, *pd_gains, phase=phase)
         else:
-            controller = InputOutputLinearizing(alpha, p0, p1, epsilon=io_epsilon, phase=phase)
+            controller = self.gait.reference_controller(
+                reference_controller, pd_gains=pd_gains, io_epsilon=io_epsilon
+            )
+        #: The reference controller's name ("pd" or "io"), and its gains, as made.
+        self.reference_controller = reference_controller
+        self.pd_gains, self.io_epsilon = pd_gains, io_epsilon
         self.physics = physics
         backend: PhysicsBackend = make_backend(physics, biped, controller)
         backend.set_ground(FrictionField.of(self._friction_range[0], self._patches))

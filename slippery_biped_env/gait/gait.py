@@ -20,6 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from slippery_biped_env.control import (
+    DEFAULT_PD_GAINS,
+    REFERENCE_CONTROLLERS,
+    InputOutputLinearizing,
+    OutputPD,
+)
 from slippery_biped_env.hybrid import Domain
 from slippery_biped_env.metrics import mcot_plus, positive_power
 
@@ -93,6 +99,25 @@ class Gait:
     def controller_gait(self) -> tuple[np.ndarray, float, float]:
         """(alpha, p0, p1): what the HZD controllers take."""
         return self.alpha.copy(), self.p0, self.p1
+
+    def reference_controller(
+        self,
+        name: str,
+        *,
+        pd_gains: tuple[float, float] = DEFAULT_PD_GAINS,
+        io_epsilon: float | None = None,
+    ) -> InputOutputLinearizing | OutputPD:
+        """The reference controller ``name`` ("pd" or "io") tracking this gait's virtual
+        constraints; IO converges at ``io_epsilon`` (1/s; default: the gait's own epsilon)."""
+        alpha, p0, p1 = self.controller_gait()
+        if name == "pd":
+            return OutputPD(alpha, p0, p1, *pd_gains, phase=self.phase_variable)
+        if name == "io":
+            epsilon = self.epsilon if io_epsilon is None else io_epsilon
+            return InputOutputLinearizing(alpha, p0, p1, epsilon=epsilon, phase=self.phase_variable)
+        raise ValueError(
+            f"unknown reference controller {name!r}: choose from {REFERENCE_CONTROLLERS}"
+        )
 
     # ----------------------------------------------------------------- files
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from slippery_biped_env.control import DEFAULT_PD_GAINS
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import HybridSimulator
 from slippery_biped_env.hybrid.steps import is_step
@@ -278,7 +279,7 @@ def analyse_gait(
     *,
     biped: BipedDynamics | None = None,
     mu: float | None = None,
-    pd_gains: tuple[float, float] = (600.0, 40.0),
+    pd_gains: tuple[float, float] = DEFAULT_PD_GAINS,
 ) -> dict[str, object]:
     """Stability of ``gait`` under the IO-linearising and the PD controller, at ``mu``.
 
@@ -286,16 +287,10 @@ def analyse_gait(
     fixed point, multipliers and step figures, plus the peak friction-cone usage of the collocated
     orbit (the friction below which a sticky gait must slip).
     """
-    from slippery_biped_env.control import InputOutputLinearizing, OutputPD
-
     biped = biped if biped is not None else BipedDynamics.from_robot(gait.robot)
     mu = gait.design_mu if mu is None else mu
-    alpha, p0, p1 = gait.controller_gait()
     controllers = {
-        "io": InputOutputLinearizing(
-            alpha, p0, p1, epsilon=gait.epsilon, phase=gait.phase_variable
-        ),
-        "pd": OutputPD(alpha, p0, p1, *pd_gains, phase=gait.phase_variable),
+        name: gait.reference_controller(name, pd_gains=pd_gains) for name in ("io", "pd")
     }
     record: dict[str, object] = {"mu": mu, "pd_gains": list(pd_gains)}
     for name, controller in controllers.items():

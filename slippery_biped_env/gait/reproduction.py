@@ -353,14 +353,5 @@ def _settings(speed: float, steps: int, controller: str) -> dict[str, object]:
 def _simulator(
     biped: BipedDynamics, gait: Gait, controller: str
 ) -> tuple[HybridSimulator, InputOutputLinearizing | OutputPD]:
-    alpha, p0, p1 = gait.controller_gait()
-    feedback: InputOutputLinearizing | OutputPD
-    if controller == "io":
-        feedback = InputOutputLinearizing(
-            alpha, p0, p1, epsilon=gait.epsilon, phase=gait.phase_variable
-        )
-    elif controller == "pd":
-        feedback = OutputPD(alpha, p0, p1, phase=gait.phase_variable)
-    else:
-        raise ValueError(f"unknown controller {controller!r}: choose 'io' or 'pd'")
+    feedback = gait.reference_controller(controller)
     return HybridSimulator(biped, feedback, friction=1.0), feedback

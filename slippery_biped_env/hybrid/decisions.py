@@ -73,12 +73,16 @@ class ContactOutcome:
     ``forces`` and ``accelerations`` are (2, 2): per foot (stance first), (lambda_x, lambda_z) in N
     and the foot's (x, z) acceleration in m/s^2. ``painleve`` is the problem's Painleve quantity
     (``J_z D^-1 Jt^T`` in single-support slip, ``det A`` in double support, 1 where none applies).
+    ``torque`` is the applied torque in those modes (N m), if the caller knows it: a controller
+    that inverts the dynamics of the mode it assumes (IO linearisation) applies another torque in
+    each candidate, and then the candidates need not form one complementarity problem.
     """
 
     modes: tuple[Domain, Domain]
     forces: np.ndarray
     accelerations: np.ndarray
     painleve: float
+    torque: np.ndarray | None = None
 
 
 def is_grazing(normal_velocity: float) -> bool:
@@ -142,10 +146,13 @@ def choose_contact_modes(
     forced = forced or {}
     free = [i for i in range(2) if i not in forced and on_ground[i]]
     consistent, singular, redundant = [], [], False
+    torques = []
     for modes in candidate_modes(on_ground, tangential_velocity):
         if any(modes[foot] is not mode for foot, mode in forced.items()):
             continue
         outcome = solve(modes)
+        if outcome.torque is not None:
+            torques.append(outcome.torque)
         if not outcome.painleve > 0:
             if any(mode in _SLIPS for mode in modes):
                 singular.append(modes)
@@ -179,7 +186,13 @@ def choose_contact_modes(
     if not consistent and redundant:
         return Verdict("contact_redundant", _REDUNDANT)
     if not consistent:
-        return Verdict("contact_inconsistent", f"no contact mode is consistent (mu = {mu})")
+        detail = f"no contact mode is consistent (mu = {mu})"
+        if torques and np.ptp(np.array(torques), axis=0).max() > 1e-9:
+            detail += (
+                "; the controller's torque differs between the candidate modes (it depends on "
+                "the contact mode it assumes), so they are not one complementarity problem"
+            )
+        return Verdict("contact_inconsistent", detail)
     return Verdict("contact_ambiguous", f"several contact modes are consistent: {names}")
 
 

@@ -18,7 +18,9 @@ FAULT_REASONS = {
     "zeno": "events accumulate: more than the allowed number within the Zeno window (the detail "
     "names the accumulating edge)",
     "contact_inconsistent": "no contact mode (stick, slip either way, lift-off, per foot) is "
-    "consistent, although every Painleve quantity is positive",
+    "consistent, although every Painleve quantity is positive: with a controller whose torque "
+    "depends on the contact mode it assumes (IO linearisation), each candidate mode has its own "
+    "torque, and the candidates need not form one complementarity problem (the detail says so)",
     "contact_ambiguous": "several contact modes are consistent and static friction does not "
     "single one out (the rigid Coulomb problem has no unique solution)",
     "contact_redundant": "both feet on the ground with dependent constraints (J D^-1 J^T "

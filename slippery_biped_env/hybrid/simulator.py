@@ -695,6 +695,7 @@ class HybridSimulator:
             observation.contact_forces,
             observation.feet_acceleration,
             observation.guards[DOUBLE_PAINLEVE_GUARD],
+            observation.torque,
         )
 
     def _liftoff(self, before: Domain) -> None:
