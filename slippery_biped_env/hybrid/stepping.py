@@ -129,6 +129,17 @@ class EventStepper:
                 # it moves down, a landing), decided like any touchdown.
                 guard = functions.guards[int(np.flatnonzero(~lifting)[0])]
                 return self._stay(state, time, h, guard=guard)
+            if hits.size and hits[0] == 0 and h > self.min_substep:
+                entered_at_zero = crossed[:, 0] & functions.entry_strict & (self.guards <= 0)
+                if entered_at_zero.any():
+                    # A guard that entered at zero (a foot that has just started to slide, say)
+                    # is back at or below zero after the first step. It may have risen and
+                    # returned within that step (a slide of microseconds): shorten the step
+                    # until it is seen positive, so that its return is located like any zero.
+                    # Only if it is not positive even after the shortest step does it fire at
+                    # the entry instant (the mode entered cannot last).
+                    self.step_length = max(self.min_substep, 0.2 * h)
+                    continue
             worst = float(errors[0, :checked].max())
             # The compiled error norm (an fmax) skips a NaN; a NaN state stays NaN once it appears.
             if not np.isfinite(states[:, checked - 1]).all():

@@ -99,3 +99,74 @@ def test_a_step_that_cannot_meet_the_tolerance_is_a_named_fault(functions, amber
     outcome = stepper.advance(flight, _loader, state, 0.0, end_time=1.0)
     assert outcome.fault is not None and outcome.fault[0] == "non_finite"
     assert outcome.time == 0.0 and outcome.substeps.shape[1] == 0
+
+
+class _Arrays:
+    """Named buffers, as a compiled function's ``arg`` and ``res`` are."""
+
+    def __init__(self, **arrays):
+        self.__dict__.update(arrays)
+
+
+class _RiseAndReturn:
+    """A one-guard domain in closed form: the state is time, the guard g(t) = a t - b t^2 / 2 is
+    zero on entry, rises, and returns to zero at t* = 2 a / b (a slide that starts from rest
+    with a tiny acceleration and stops again microseconds later)."""
+
+    def __init__(self, a: float, b: float, substeps: int):
+        self.a, self.b = a, b
+        self.guards = (GuardSlot(Guard.STOP),)
+        self.entry_strict = np.array([True])
+        self.integrate = _Function(self, substeps)
+        self.step = _Function(self, 1)
+
+    def guard(self, t):
+        return self.a * t - 0.5 * self.b * t**2
+
+
+class _Function:
+    def __init__(self, domain, substeps):
+        self.domain, self.substeps = domain, substeps
+        self.arg = _Arrays(x=np.zeros(1), h=np.zeros(1))
+        self.res = _Arrays()
+
+    def evaluate(self):
+        """``integrate``: every substep's state, guard and error; ``step``: the last only."""
+        t0, h = float(self.arg.x[0]), float(self.arg.h[0])
+        times = t0 + h * np.arange(1, self.substeps + 1)
+        guards = self.domain.guard(times)[None, :]
+        if self.substeps == 1:
+            self.res.x_next, self.res.guards = times, guards[:, -1]
+        else:
+            self.res.states, self.res.guards = times[None, :], guards
+            self.res.errors = np.zeros((1, self.substeps))
+
+
+def _time_loader(function, state, h):
+    function.arg.x[:] = state
+    function.arg.h[0] = h
+
+
+def test_a_guard_that_enters_at_zero_and_returns_within_a_step_is_located_where_it_returns():
+    """g rises from zero and returns at t* = 2 a / b = 20 us, inside the first 1 ms step: the
+    stepper shortens the step until g is seen positive, then locates t*, rather than firing at
+    the entry instant again and again (which the simulator would call a stall)."""
+    domain = _RiseAndReturn(a=6.7e-4, b=67.0, substeps=SUBSTEPS)
+    stepper = EventStepper(max_substep=1e-3, min_substep=1e-9, substeps_per_call=SUBSTEPS)
+    stepper.guards = np.zeros(1)  # entered at zero
+    state, time = np.zeros(1), 0.0
+    for _ in range(100):
+        outcome = stepper.advance(domain, _time_loader, state, time, end_time=1.0)
+        state, time = outcome.state, outcome.time
+        if outcome.guard is not None:
+            break
+    assert outcome.guard == GuardSlot(Guard.STOP) and outcome.located
+    assert time == pytest.approx(2 * 6.7e-4 / 67.0, rel=1e-9)
+
+
+def test_a_guard_that_cannot_rise_from_zero_fires_at_the_entry_instant():
+    domain = _RiseAndReturn(a=-1.0, b=0.0, substeps=SUBSTEPS)  # g = -t: the entry cannot last
+    stepper = EventStepper(max_substep=1e-3, min_substep=1e-9, substeps_per_call=SUBSTEPS)
+    stepper.guards = np.zeros(1)
+    outcome = stepper.advance(domain, _time_loader, np.zeros(1), 0.0, end_time=1.0)
+    assert outcome.guard == GuardSlot(Guard.STOP) and outcome.time == 0.0
