@@ -85,9 +85,11 @@ def _plot(curves: dict[str, list[tuple[int, float]]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = [
-        ("walk rate by friction", [t for t in curves if t.startswith(_BY_MU + "walk_rate")]),
-        ("speed by friction (m/s)", [t for t in curves if t.startswith(_BY_MU + "speed")]),
+    walk = [t for t in curves if t.startswith(_BY_MU + "walk_rate")]
+    speed = [t for t in curves if t.startswith(_BY_MU + "speed")]
+    panels = [  # (runs logged before the friction split show the overall curve)
+        ("walk rate by friction" if walk else "walk rate", walk or ["walking/walk_rate"]),
+        ("speed by friction (m/s)" if speed else "speed (m/s)", speed or ["walking/speed_mps"]),
         ("MCOT+", ["walking/mcot_plus"]),
         ("fall and fault rate", ["walking/fall_rate", "walking/fault_rate"]),
     ]
