@@ -1,19 +1,33 @@
-"""Gymnasium environments; importing ``slippery_biped_env`` registers ``SlipperyBiped-v0`` and
+"""Gymnasium environments; importing ``slippery_biped_env`` registers ``SlipperyBiped-v0``,
 ``SlipperyBiped-v1`` (v0 with a reward that tracks the gait's nominal speed instead of paying for
-progress; see the env's Version History)."""
+progress) and ``SlipperyBiped-v2`` (v1 with the reference controller sampled at a fixed rate, as
+on hardware); see the env's Version History."""
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_ID", "LATEST_ENV_ID", "MAX_EPISODE_STEPS", "V1_KWARGS"]
+__all__ = [
+    "DEFAULT_REFERENCE_RATE_HZ",
+    "ENV_ID",
+    "LATEST_ENV_ID",
+    "MAX_EPISODE_STEPS",
+    "V1_ENV_ID",
+    "V1_KWARGS",
+    "V2_KWARGS",
+]
 
 ENV_ID = "SlipperyBiped-v0"
+V1_ENV_ID = "SlipperyBiped-v1"
 #: The newest version: the one to train new agents on.
-LATEST_ENV_ID = "SlipperyBiped-v1"
+LATEST_ENV_ID = "SlipperyBiped-v2"
 #: 30 s at the default 10 ms control period: 30 or more walking steps at the paper's speeds.
 MAX_EPISODE_STEPS = 3000
 
 #: v1's defaults that differ from v0's: speed tracking replaces progress in the reward.
 V1_KWARGS = {"progress_reward_weight": 0.0, "speed_tracking_reward_weight": 1.0}
+#: Hz, v2's sampled reference controller (chosen by measurement: see the env's docstring).
+DEFAULT_REFERENCE_RATE_HZ = 1000.0
+#: v2's defaults that differ from v0's: v1's reward, and the reference controller sampled.
+V2_KWARGS = {**V1_KWARGS, "reference_rate": DEFAULT_REFERENCE_RATE_HZ}
 
 if ENV_ID not in registry:
     register(
@@ -21,10 +35,11 @@ if ENV_ID not in registry:
         entry_point="slippery_biped_env.envs.slippery_biped:SlipperyBipedEnv",
         max_episode_steps=MAX_EPISODE_STEPS,
     )
-if LATEST_ENV_ID not in registry:
-    register(
-        id=LATEST_ENV_ID,
-        entry_point="slippery_biped_env.envs.slippery_biped:SlipperyBipedEnv",
-        max_episode_steps=MAX_EPISODE_STEPS,
-        kwargs=V1_KWARGS,
-    )
+for _id, _kwargs in ((V1_ENV_ID, V1_KWARGS), (LATEST_ENV_ID, V2_KWARGS)):
+    if _id not in registry:
+        register(
+            id=_id,
+            entry_point="slippery_biped_env.envs.slippery_biped:SlipperyBipedEnv",
+            max_episode_steps=MAX_EPISODE_STEPS,
+            kwargs=_kwargs,
+        )

@@ -30,6 +30,7 @@ __all__ = [
     "image_size",
     "pd_gains",
     "positive_number",
+    "reference_rate",
 ]
 
 #: Largest friction coefficient the env accepts, globally or in a patch (the observation's bound).
@@ -63,6 +64,32 @@ def positive_number(name: str, value: Any) -> float:
     if not (math.isfinite(number) and number > 0):
         raise ValueError(f"{name} must be a positive number, not {value!r}")
     return number
+
+
+def reference_rate(
+    value: Any, control_period_s: float, timestep_s: float | None = None
+) -> float | None:
+    """``None`` (continuous control), or a rate in Hz whose sample period divides the control
+    period into a whole number of samples and, where the physics steps at a fixed ``timestep_s``
+    (MuJoCo), is a whole number of its steps."""
+    if value is None:
+        return None
+    rate = positive_number("reference_rate", value)
+    samples = control_period_s * rate
+    if round(samples) < 1 or abs(samples - round(samples)) > 1e-9 * samples:
+        raise ValueError(
+            f"reference_rate must divide the control period ({control_period_s:g} s) into a "
+            f"whole number of samples: {rate:g} Hz gives {samples:g} (try "
+            f"{1.0 / control_period_s:g}, {2.0 / control_period_s:g}, ... Hz)"
+        )
+    if timestep_s is not None:
+        steps = 1.0 / (rate * timestep_s)
+        if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * steps:
+            raise ValueError(
+                f"reference_rate must make the sample period a whole number of the physics "
+                f"timestep ({timestep_s:g} s): {rate:g} Hz gives {steps:g} steps"
+            )
+    return rate
 
 
 def flag(name: str, value: Any) -> bool:

@@ -17,6 +17,7 @@ from slippery_biped_env.envs.backend import Snapshot, StepReport
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.events import AdvanceResult, Event
+from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import StepCounter
 
 __all__ = ["HybridBackend"]
@@ -37,6 +38,7 @@ class HybridBackend:
         max_substep_s: float = MAX_SUBSTEP_S,
         substeps_per_call: int = SUBSTEPS_PER_CALL,
         tolerance: float = TOLERANCE,
+        sample_clock: SampleClock | None = None,
     ):
         self.biped = biped
         self.simulator = HybridSimulator(
@@ -45,6 +47,7 @@ class HybridBackend:
             max_substep=max_substep_s,
             substeps_per_call=substeps_per_call,
             tolerance=tolerance,
+            sample_clock=sample_clock,
         )
         self._steps = StepCounter()
 

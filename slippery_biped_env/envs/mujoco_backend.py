@@ -29,11 +29,16 @@ Friction: before every ``mj_step`` each foot geom's sliding coefficient is set t
 field's mu under that foot (patches included), so a foot crossing a patch boundary meets its mu
 within one step (0.5 ms).
 
-Control: the reference controller (PD or IO on the gait's virtual constraints) is evaluated at
-every ``mj_step`` from the *same* CasADi expression as inside the hybrid simulator
+Control: the reference controller (PD or IO on the gait's virtual constraints) is computed from
+the *same* CasADi expression as inside the hybrid simulator
 (:class:`~slippery_biped_env.control.reference.ReferenceTorque`), IO inverting the stance foot's
 stick dynamics, or its slip dynamics while the stance foot slides, or its flight dynamics while
-it is in the air; the held residual is added and the sum saturated at +-40 N m.
+it is in the air; the held residual is added and the sum saturated at +-40 N m. Continuous
+control (no sample clock) evaluates it at every ``mj_step``, the residual held in stance order.
+Under a :class:`~slippery_biped_env.hybrid.sampling.SampleClock` (the env's ``reference_rate``)
+it is evaluated at the clock's samples only, from the start of each control period and at every
+step's touchdown as in the hybrid simulator, and ``data.ctrl`` holds each motor's torque, residual
+included, in between: the two backends then run the same sampled controller.
 
 Hovering: MuJoCo's convex contact model couples the normal and tangential velocities of a
 sliding contact (its friction cone is imposed on velocities, as in Anitescu's relaxation), so a
@@ -86,6 +91,7 @@ from slippery_biped_env.envs.backend import Snapshot, StepReport
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
 from slippery_biped_env.hybrid import FrictionField
 from slippery_biped_env.hybrid.controller import Controller
+from slippery_biped_env.hybrid.sampling import SampleClock
 
 __all__ = ["MujocoBackend", "SolverSettings"]
 
@@ -118,9 +124,21 @@ class MujocoBackend:
         controller: Controller,
         *,
         settings: SolverSettings | None = None,
+        sample_clock: SampleClock | None = None,
     ):
         self.biped = biped
         self.settings = settings = settings or SolverSettings()
+        self.sample_clock = sample_clock
+        #: mj_steps per sample of a sampled controller (0: continuous, a sample every mj_step).
+        self._steps_per_sample = 0
+        if sample_clock is not None:
+            steps = sample_clock.period_s / settings.timestep_s
+            if round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * steps:
+                raise ValueError(
+                    f"the sample period ({sample_clock.period_s:g} s) must be a whole number of "
+                    f"MuJoCo timesteps ({settings.timestep_s:g} s)"
+                )
+            self._steps_per_sample = round(steps)
         model = copy.deepcopy(biped.mjmodel)
         model.opt.timestep = settings.timestep_s
         model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -155,7 +173,8 @@ class MujocoBackend:
         self._actuated_dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
         self._substeps_per_s = 1.0 / settings.timestep_s
         self._reference = ReferenceTorque(biped, controller, controller.default_parameters())
-        self._starter = HybridBackend(biped, controller)  # the exact impact law, for starts
+        # the exact impact law, for starts (no controller acts at the impact instant itself)
+        self._starter = HybridBackend(biped, controller)
         self._field = FrictionField(1.0)
         self._limits = biped.torque_limits
         self._velocity = np.zeros(6)
@@ -197,6 +216,11 @@ class MujocoBackend:
         if not (math.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a non-negative number of seconds, not {duration_s}")
         held = np.asarray(held_input, dtype=float)
+        if self._steps_per_sample:  # a sampled controller holds the residual per motor
+            per_motor = np.empty_like(held)
+            per_motor[self.biped.labellings[self.stance_leg].actuator_order] = held
+            held = per_motor
+        self._since_sample = None  # every control period starts with a sample
         report = StepReport(impact_loss=math.nan)
         before = dict(self._totals)
         for _ in range(max(1, round(duration_s * self._substeps_per_s))):
@@ -248,29 +272,47 @@ class MujocoBackend:
         self._forces = np.zeros((2, 2))
         self._torque = np.zeros(len(self._limits))
         self._reference_torque = np.zeros(len(self._limits))
+        self._reference_motor = np.zeros(len(self._limits))  # the last sample, per motor
+        self._since_sample: int | None = None  # mj_steps since the last sample
         self._totals = dict.fromkeys(_TOTALS, 0.0)
         self._read_contacts(report=None)
 
     def _substep(self, held: np.ndarray, report: StepReport) -> bool:
-        """One ``mj_step`` with the controller at its start; False on a non-finite state."""
+        """One ``mj_step`` with the controller at its start (at a sample, if sampled); False on a
+        non-finite state. ``held`` is in stance order when continuous, per motor when sampled."""
         model, data = self.model, self.data
         for foot, geom in enumerate(self._foot_geoms):  # the friction under each foot
             model.geom_friction[geom, 0] = self._field.mu_at(
                 float(data.site_xpos[self._foot_sites[foot], 0])
             )
         mujoco.mj_step1(model, data)  # kinematics and collisions at the current state
+        stance_before = self._stance
         foot_speed = self._read_contacts(report)
         stance = self._stance
         leg = self.biped.leg_names[stance]
         labelling = self.biped.labellings[leg]
-        mode = self._modes[stance]
-        mu = float(model.geom_friction[self._foot_geoms[stance], 0])
-        sigma = 1.0 if foot_speed[stance] >= 0 else -1.0
-        reference = self._reference(leg, data.qpos, data.qvel, mu, mode, sigma)
-        limits = self._limits[labelling.actuator_order]
-        self._reference_torque = np.clip(reference, limits[:, 0], limits[:, 1])
-        self._torque = applied = np.clip(reference + held, limits[:, 0], limits[:, 1])
-        data.ctrl[labelling.actuator_order] = applied
+        order = labelling.actuator_order
+        clock = self.sample_clock
+        since = self._since_sample
+        sample = (
+            clock is None
+            or since is None
+            or since >= self._steps_per_sample
+            or (clock.resample_at_impact and stance != stance_before)
+        )
+        if sample:
+            mode = self._modes[stance]
+            mu = float(model.geom_friction[self._foot_geoms[stance], 0])
+            sigma = 1.0 if foot_speed[stance] >= 0 else -1.0
+            reference = self._reference(leg, data.qpos, data.qvel, mu, mode, sigma)
+            limits = self._limits[order]
+            self._reference_motor[order] = np.clip(reference, limits[:, 0], limits[:, 1])
+            stance_held = held if clock is None else held[order]
+            data.ctrl[order] = np.clip(reference + stance_held, limits[:, 0], limits[:, 1])
+            self._since_sample = 0
+        self._since_sample += 1
+        self._reference_torque = self._reference_motor[order]
+        self._torque = data.ctrl[order].copy()
         joint_velocity = data.qvel[self._actuated_dofs]
         mujoco.mj_step2(model, data)
         if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):

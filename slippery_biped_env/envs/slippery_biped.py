@@ -22,6 +22,7 @@ from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.gait.poincare import StepFailed
 from slippery_biped_env.hybrid import FrictionField, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
+from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.metrics import mcot_plus
 
 __all__ = ["FRICTION_DISTRIBUTIONS", "INFO_KEYS", "SlipperyBipedEnv"]
@@ -235,6 +236,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         width: int = 480,
         height: int = 360,
         physics: str = "hybrid",
+        reference_rate: float | None = None,
     ):
         EzPickle.__init__(self, **_local_arguments(locals()))
         self._friction_range = arguments.friction_range(friction)
@@ -267,6 +269,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
         self._render_size = arguments.image_size(width, height)
         arguments.gait(gait)
+        timestep = _fixed_timestep(physics)
+        reference_rate = arguments.reference_rate(reference_rate, control_period, timestep)
 
         self.gait = load_gait(gait)
         self.action_mode = action_mode
@@ -293,7 +297,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self.reference_controller = reference_controller
         self.pd_gains, self.io_epsilon = pd_gains, io_epsilon
         self.physics = physics
-        backend: PhysicsBackend = make_backend(physics, biped, controller)
+        #: Hz, the sampled reference controller's rate; None: continuous control.
+        self.reference_rate = reference_rate
+        clock = None if reference_rate is None else SampleClock.from_rate(reference_rate)
+        backend: PhysicsBackend = make_backend(physics, biped, controller, sample_clock=clock)
         backend.set_ground(FrictionField.of(self._friction_range[0], self._patches))
         self._backend = backend
         self._physics = WalkerPhysics(backend, (p0, p1), phase)
@@ -533,6 +540,16 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "mcot_plus": mcot,
             "termination_reason": reason,
         }
+
+
+def _fixed_timestep(physics: str) -> float | None:
+    """s, the fixed timestep of a backend that has one (a sample period must be a whole number
+    of them); the MuJoCo backend is imported only when it is used."""
+    if physics != "mujoco":
+        return None
+    from slippery_biped_env.envs.mujoco_backend import SolverSettings
+
+    return SolverSettings.timestep_s
 
 
 def _local_arguments(scope: dict[str, Any]) -> dict[str, Any]:

@@ -53,12 +53,14 @@ from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.events import AdvanceResult, Event, Fault
 from slippery_biped_env.hybrid.guards import (
     DOUBLE_PAINLEVE_GUARD,
+    GUARDS,
     PAINLEVE_GUARD,
     Guard,
     GuardSlot,
 )
 from slippery_biped_env.hybrid.integrator import ACCOUNTS, DomainFunctions, build_domain_functions
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
+from slippery_biped_env.hybrid.sampling import ReferenceTorque, SampleClock
 from slippery_biped_env.hybrid.state import Observation, SimulationFault, SimulatorState
 from slippery_biped_env.hybrid.stepping import EventStepper
 from slippery_biped_env.hybrid.terrain import FrictionField
@@ -68,6 +70,14 @@ __all__ = ["HybridSimulator", "Observation", "SimulationFault", "SimulatorState"
 _FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
 _GROUND_TOL = GROUND_TOL  # m and m/s: how far a start may be from the contact it claims
 _AIRBORNE: FootModes = (Domain.FLIGHT, Domain.FLIGHT)
+#: Per domain kind, the guards whose value depends on the input (the cone and the normal
+#: force): a new sample may leave them non-positive at once.
+_INPUT_GUARD_MASKS = {
+    kind: np.array(
+        [slot.guard in (Guard.SLIP_BACKWARD, Guard.SLIP_FORWARD, Guard.LIFTOFF) for slot in slots]
+    )
+    for kind, slots in GUARDS.items()
+}
 #: The mode a foot takes, by continuity, when one of these guards of its fires.
 _FORCED_MODES = {
     Guard.LIFTOFF: Domain.FLIGHT,
@@ -117,6 +127,12 @@ class HybridSimulator:
             or an unforeseen loop end with a named reason instead of hanging (a walking 10 ms
             period takes a few calls).
         record: keep every substep's state, for plots and tests (:meth:`trajectory`).
+        sample_clock: run ``controller`` as a sampled-data controller on this clock
+            (:mod:`.sampling`): its torque is computed at each sample instant from the state and
+            the stance foot's contact mode then, and held on each motor, with the held input of
+            :meth:`advance`, until the next sample; between samples the dynamics are integrated
+            with that constant input. ``None`` (the default) evaluates the controller inside the
+            integration, in continuous time.
 
     ``friction`` (a :class:`FrictionField`) may be replaced between resets: compiled functions
     take mu as an input, so another ground needs no recompilation.
@@ -140,6 +156,7 @@ class HybridSimulator:
         max_calls_per_advance: int = 20_000,
         record: bool = False,
         compile: bool = True,
+        sample_clock: SampleClock | None = None,
     ):
         if not (math.isfinite(max_substep) and max_substep > 0):
             raise ValueError(f"max_substep must be a positive number of seconds, not {max_substep}")
@@ -158,6 +175,7 @@ class HybridSimulator:
             max_substep=self.max_substep,
             min_substep=self.min_substep,
             substeps_per_call=self.substeps_per_call,
+            single_step_remainders=sample_clock is not None,
         )
         self.simulate_flight = simulate_flight
         self.zeno_window = float(zeno_window)
@@ -173,13 +191,31 @@ class HybridSimulator:
             )
         self.max_calls_per_advance = int(max_calls_per_advance)
         self.record = record
+        self.sample_clock = sample_clock
+        # Sampled: the integrator holds the whole input (no feedback inside it), and the
+        # controller is a numeric function evaluated at the sample instants.
+        integrated = self.controller if sample_clock is None else PassiveController()
+        self._reference: ReferenceTorque | None = (
+            None
+            if sample_clock is None
+            else ReferenceTorque(biped, self.controller, compile=compile)
+        )
         self._functions: dict[tuple[str, str], DomainFunctions] = build_domain_functions(
-            biped, self.controller, self.substeps_per_call, compile=compile
+            biped, integrated, self.substeps_per_call, compile=compile
         )
         self._n = biped.n
         self._m = biped.tree.actuation.shape[1]
         self._parameters = np.asarray(self.controller.default_parameters(), dtype=float)
+        self._integrated_parameters = self._parameters if sample_clock is None else np.zeros(0)
+        #: The input held constant now, stance order (N m): the held input of :meth:`advance`,
+        #: plus, under a sample clock, the reference torque of the last sample.
         self._held = np.zeros(self._m)
+        #: Under a sample clock: the reference torque of the last sample, stance order (N m).
+        self._reference_sample = np.zeros(self._m)
+        self._impacts = 0  # impacts since reset (a sample clock restarts at each)
+        #: Under a sample clock: the held input of the current advance, per motor (N m).
+        self._held_per_motor = np.zeros(self._m)
+        self._starting = False
         self._x = np.zeros(2 * self._n + len(ACCOUNTS))
         self._time = 0.0
         self._stance = biped.leg_names[0]
@@ -285,6 +321,10 @@ class HybridSimulator:
         if not np.all(np.isfinite(values)):
             raise ValueError("controller parameters must be finite")
         self._parameters = values
+        if self._reference is None:
+            self._integrated_parameters = values
+        else:
+            self._reference.set_parameters(values)
 
     def stance_coordinates(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, qd) in the paper's stance order."""
@@ -302,7 +342,12 @@ class HybridSimulator:
     def observe(self, held_input: np.ndarray | None = None) -> Observation:
         """Torques, contact force, guards and accelerations at the current state."""
         held = self._held if held_input is None else self._check_held(held_input)
-        return self._observe(self._domain, held)
+        observation = self._observe(self._domain, held)
+        if self._reference is not None:  # the controller is not in the integrator: its sample
+            limits = self.biped.torque_limits[self.biped.labellings[self._stance].actuator_order]
+            sample = np.clip(self._reference_sample, limits[:, 0], limits[:, 1])
+            observation = replace(observation, reference_torque=sample)
+        return observation
 
     def get_state(self) -> SimulatorState:
         """The full state of the simulation, to restore later with :meth:`set_state`."""
@@ -311,6 +356,7 @@ class HybridSimulator:
             time=self._time,
             step_size=self._stepper.step_length,
             held=self._held.copy(),
+            reference_sample=self._reference_sample.copy(),
             stance_leg=self._stance,
             domain=self._domain,
             modes=self._modes,
@@ -339,12 +385,13 @@ class HybridSimulator:
         self._x = state.state.copy()
         self._time, self._stepper.step_length = state.time, state.step_size
         self._held = state.held.copy()
+        self._reference_sample = state.reference_sample.copy()
         self._stance, self._domain, self._modes = state.stance_leg, state.domain, state.modes
         self._mu_feet, self._boundaries = state.mu_feet.copy(), state.boundaries.copy()
         self._stepper.guards = state.guards.copy()
         self._impact_loss = state.impact_loss
         self.friction = state.friction
-        self._parameters = state.parameters.copy()
+        self.controller_parameters = state.parameters
         self._log_book.restore(list(state.events), state.recent_events)
         self._fault = state.fault
         stepper = self._stepper
@@ -382,7 +429,10 @@ class HybridSimulator:
             if min(stance.position[1], swing.position[1]) <= 0:
                 raise ValueError("a flight start needs both feet above the ground")
             self._domain = Domain.FLIGHT
+            if self._reference is not None:
+                self._sample(Domain.FLIGHT)
             self._refresh_guards()
+            self._starting = False
             return self._log_book.take_pending()
         if abs(stance.position[1]) > _GROUND_TOL or abs(stance.velocity[1]) > _GROUND_TOL:
             raise ValueError(
@@ -395,6 +445,8 @@ class HybridSimulator:
         sliding = abs(stance.velocity[0]) > _GROUND_TOL
         self._mu = self.friction.mu_at(stance.position[0])
         with contextlib.suppress(_Halt):  # a fault at the start: reported, the state kept
+            if self._reference is not None:  # a start is a sample instant
+                self._sample(self._domain_of(stance.velocity[0]))
             if both:
                 self._mu_feet[1] = self.friction.mu_at(swing.position[0])
                 self._domain = Domain.DOUBLE
@@ -408,6 +460,7 @@ class HybridSimulator:
             else:
                 sliding_domain = Domain.slip(int(np.sign(stance.velocity[0])))
                 self._enter(sliding_domain, Domain.STICK, log_edge=False)
+        self._starting = False
         return self._log_book.take_pending()
 
     def reset_at_touchdown(
@@ -433,6 +486,7 @@ class HybridSimulator:
         self._mu = self.friction.mu_at(self.foot_position(stance_leg)[0])
         with contextlib.suppress(_Halt):
             self._touchdown(self.swing_leg)
+        self._starting = False
         return self._log_book.take_pending()
 
     def _begin(self, q: np.ndarray, qd: np.ndarray, stance_leg: str, time: float) -> None:
@@ -440,6 +494,8 @@ class HybridSimulator:
         self._time = float(time)
         self._stepper.restart()  # a run must not depend on the step size of the last one
         self._held = np.zeros(self._m)
+        self._reference_sample = np.zeros(self._m)
+        self._impacts = 0
         self._boundaries[:] = _FAR
         self._mu_feet[:] = self.friction.default_mu
         self._stance = stance_leg
@@ -450,6 +506,8 @@ class HybridSimulator:
         self._fault = None
         self._recorder.clear()
         self._is_reset = True
+        self._starting = True  # until the start is decided (a start is a sample instant)
+        self._held_per_motor = np.zeros(self._m)
         self._record_sample()
 
     # ----------------------------------------------------------------- advancing
@@ -457,6 +515,9 @@ class HybridSimulator:
     def advance(self, duration: float, held_input: np.ndarray | None = None) -> AdvanceResult:
         """Simulate ``duration`` seconds with ``held_input`` (stance order, N m) held constant.
 
+        Without a sample clock, ``held_input`` is held in stance order (it follows the legs when
+        they are relabelled) and the controller acts continuously. Under a sample clock it is
+        held per motor, added at every sample to the controller's torque of that sample.
         Stops early, with ``result.fault`` set, if a physics fault ends the simulation.
         """
         if not self._is_reset:
@@ -465,23 +526,17 @@ class HybridSimulator:
             raise SimulationFault(f"the simulation has ended: {self._fault}")
         if not (math.isfinite(duration) and duration >= 0):
             raise ValueError(f"duration must be a non-negative number of seconds, not {duration}")
-        self._held = self._check_held(held_input)
+        held = self._check_held(held_input)
         start_time, start_accounts = self._time, self._x[2 * self._n :].copy()
         start_loss = self._impact_loss
         end_time = self._time + duration
-        calls = 0
-        while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
-            calls += 1
-            try:
-                if calls > self.max_calls_per_advance:
-                    self._set_fault(
-                        "substep_budget",
-                        f"{self.max_calls_per_advance} integration calls did not finish the "
-                        f"{duration:.3g} s asked for (stopped at t = {self._time:.9f} s)",
-                    )
-                self._integrate_until(end_time)
-            except _Halt:
-                break
+        self._calls = 0
+        with contextlib.suppress(_Halt):
+            if self.sample_clock is None:
+                self._held = held
+                self._run_until(end_time, duration)
+            else:
+                self._run_sampled(end_time, duration, held)
         if self._fault is None:
             self._time = end_time  # absorb round-off of the substep sums
         delta = self._x[2 * self._n :] - start_accounts
@@ -492,6 +547,71 @@ class HybridSimulator:
             fault=self._fault,
             **dict(zip(ACCOUNTS, delta.tolist(), strict=True)),
         )
+
+    def _run_until(self, end_time: float, duration: float, *, until_impact: bool = False) -> None:
+        """Integrate to ``end_time`` with the held input as it is (or to the first impact)."""
+        impacts = self._impacts
+        while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
+            self._calls += 1
+            if self._calls > self.max_calls_per_advance:
+                self._set_fault(
+                    "substep_budget",
+                    f"{self.max_calls_per_advance} integration calls did not finish the "
+                    f"{duration:.3g} s asked for (stopped at t = {self._time:.9f} s)",
+                )
+            self._integrate_until(end_time)
+            if until_impact and self._impacts != impacts:
+                return
+
+    def _run_sampled(self, end_time: float, duration: float, held: np.ndarray) -> None:
+        """Samples of the controller until ``end_time``, each held until the next; an impact
+        takes its own sample (:meth:`_impact`) and restarts the clock."""
+        assert self.sample_clock is not None
+        period = self.sample_clock.period_s
+        self._held_per_motor = self._to_motors(held)
+        until_impact = self.sample_clock.resample_at_impact
+        # A sample this close to the end would be a sliver of round-off: the last one runs on.
+        slack = 1e-9 * period
+        self._sample(self.foot_modes[0])
+        self._settle_contacts()
+        while self._fault is None:
+            sample_end = self._time + period
+            if sample_end >= end_time - slack:
+                sample_end = end_time
+            impacts = self._impacts
+            self._run_until(sample_end, duration, until_impact=until_impact)
+            if end_time - self._time <= 1e-13 * max(1.0, end_time):
+                return
+            if self._impacts == impacts:  # (an impact has sampled already)
+                self._sample(self.foot_modes[0])
+                self._settle_contacts()
+
+    def _sample(self, stance_mode: Domain) -> None:
+        """The controller's torque now, from the state and the stance foot's contact mode
+        (sticking, slipping or in the air), held with the held input per motor from here on."""
+        assert self._reference is not None
+        mode = stance_mode.kind if stance_mode.kind in ("slip", "flight") else "stick"
+        sigma = float(stance_mode.slip_direction or 1)
+        q, qd = self._x[: self._n], self._x[self._n : 2 * self._n]
+        reference = self._reference(self._stance, q, qd, self._mu, mode, sigma)
+        if not np.all(np.isfinite(reference)):
+            self._set_fault("non_finite", f"the sampled reference torque is {reference.tolist()}")
+        self._reference_sample = reference
+        self._held = reference + self._held_per_motor[self._actuator_order()]
+
+    def _settle_contacts(self) -> None:
+        """After a new sample: decide the contact modes again if the new input leaves the
+        current ones (a cone or normal-force guard not positive): the contact problem now has
+        a known input."""
+        kind = self._domain.kind
+        observe = self._functions[(self._stance, kind)].observe
+        self._load_inputs(observe, self._x, 0.0)
+        observe.evaluate()
+        guards = observe.res.guards
+        if (guards[_INPUT_GUARD_MASKS[kind]] <= 0).any():
+            self._resolve_contacts(stopped=None, always_log=False)
+        else:
+            self._stepper.guards = guards.copy()
 
     def _integrate_until(self, end_time: float) -> None:
         """One compiled call towards ``end_time`` (:class:`.stepping.EventStepper`), then the
@@ -506,6 +626,7 @@ class HybridSimulator:
                 outcome.substeps,
                 self._stance,
                 self._domain,
+                self._to_motors(self._held),
             )
         self._x, self._time = outcome.state.copy(), outcome.time
         if outcome.fault is not None:
@@ -650,7 +771,7 @@ class HybridSimulator:
         """Enter the decided modes (relabelling if only the other foot stays on the ground)."""
         stance_mode, other_mode = modes
         if stance_mode is Domain.FLIGHT and other_mode is not Domain.FLIGHT:
-            self._stance = self.swing_leg  # the foot left on the ground is the stance foot
+            self._relabel(self.swing_leg)  # the foot left on the ground is the stance foot
             self._mu_feet[:] = self._mu_feet[::-1].copy()
             modes = (other_mode, Domain.FLIGHT)
             stance_mode, other_mode = modes
@@ -754,7 +875,7 @@ class HybridSimulator:
             guard = GuardSlot(Guard.TOUCHDOWN if foot == 1 else Guard.STANCE_TOUCHDOWN)
             self._stepper.separating = self._domain_functions().guards.index(guard)
         elif self._domain is Domain.FLIGHT:  # resting on the ground and pressing: single support
-            self._stance = landing_leg
+            self._relabel(landing_leg)
             self._domain = Domain.STICK  # (on the ground now; it may slide)
             self._mu = self.friction.mu_at(landing.position[0])
             self._resolve_contacts(stopped=None, always_log=True, origin=Domain.FLIGHT)
@@ -783,9 +904,16 @@ class HybridSimulator:
             self._set_fault(outcome.reason, f"impact of the {landing_leg} foot: {outcome.detail}")
         self._x[self._n : 2 * self._n] = outcome.qd_plus
         self._impact_loss += state_before.kinetic_energy - self.energy()[0]
-        self._stance = landing_leg
+        self._impacts += 1
+        self._relabel(landing_leg)
         self._mu_feet[:] = (mu_landing, mu_other)
         landing_mode, other_mode = outcome.modes
+        if self.sample_clock is not None and (
+            self.sample_clock.resample_at_impact or self._starting
+        ):
+            # The first sample of the step, before the new stance foot's mode is decided under
+            # it: from the post-impact state, in the mode the impact left the foot in.
+            self._sample(landing_mode)
         rebound = float(other.jacobian[1] @ outcome.qd_plus)
         if (
             other_mode is Domain.FLIGHT
@@ -828,6 +956,29 @@ class HybridSimulator:
 
     # ----------------------------------------------------------------- helpers
 
+    def _actuator_order(self, stance_leg: str | None = None) -> np.ndarray:
+        """The motor of each stance-order input (MuJoCo actuator indices)."""
+        return self.biped.labellings[
+            self._stance if stance_leg is None else stance_leg
+        ].actuator_order
+
+    def _to_motors(self, stance_ordered: np.ndarray) -> np.ndarray:
+        per_motor = np.empty_like(stance_ordered)
+        per_motor[self._actuator_order()] = stance_ordered
+        return per_motor
+
+    def _relabel(self, stance_leg: str) -> None:
+        """Make ``stance_leg`` the stance leg. A continuous controller's held input stays in
+        stance order (it follows the roles); a sampled one's stays on its motors until the next
+        sample, as on a robot."""
+        if stance_leg == self._stance:
+            return
+        if self._reference is not None:
+            held, sample = self._to_motors(self._held), self._to_motors(self._reference_sample)
+            order = self._actuator_order(stance_leg)
+            self._held, self._reference_sample = held[order], sample[order]
+        self._stance = stance_leg
+
     @staticmethod
     def _domain_of(tangential_velocity: float) -> Domain:
         if abs(tangential_velocity) <= _GROUND_TOL:
@@ -853,7 +1004,7 @@ class HybridSimulator:
         arg = function.arg
         arg.x[:] = state
         arg.v[:] = self._held if held is None else held
-        arg.p[:] = self._parameters
+        arg.p[:] = self._integrated_parameters
         if domain is Domain.DOUBLE:
             modes = self._modes if modes is None else modes
             arg.mu[:] = self._mu_feet
@@ -1023,4 +1174,6 @@ class HybridSimulator:
         return self._recorder.trajectory()
 
     def _record_sample(self) -> None:
-        self._recorder.sample(self._time, self._x, self._stance, self._domain)
+        self._recorder.sample(
+            self._time, self._x, self._stance, self._domain, self._to_motors(self._held)
+        )

@@ -50,7 +50,8 @@ class SimulatorState:
     state: np.ndarray  # (q, qd, running integrals)
     time: float
     step_size: float  # the adaptive step the next call starts from
-    held: np.ndarray
+    held: np.ndarray  # the input held now, stance order (N m)
+    reference_sample: np.ndarray  # a sampled controller's last torque, stance order (N m)
     stance_leg: str
     domain: Domain
     modes: FootModes

@@ -66,12 +66,24 @@ class EventStepper:
         max_substep, min_substep: longest and shortest step, s; needing a shorter one than
             ``min_substep`` to meet the tolerance is a ``step_underflow`` fault.
         substeps_per_call: steps per compiled ``integrate`` call (its compile-time constant).
+        single_step_remainders: an interval no longer than the current step length is taken in
+            one step (the compiled ``step``) instead of ``substeps_per_call`` shorter ones. A
+            sampled controller asks for many short intervals (one per sample), each of which
+            one error-controlled step covers; continuous control keeps the equal substeps.
     """
 
-    def __init__(self, *, max_substep: float, min_substep: float, substeps_per_call: int):
+    def __init__(
+        self,
+        *,
+        max_substep: float,
+        min_substep: float,
+        substeps_per_call: int,
+        single_step_remainders: bool = False,
+    ):
         self.max_substep = float(max_substep)
         self.min_substep = float(min_substep)
         self.substeps_per_call = int(substeps_per_call)
+        self.single_step_remainders = bool(single_step_remainders)
         #: s: the step length the next call starts from.
         self.step_length = self.max_substep
         #: The current domain's guard values at the current state.
@@ -97,14 +109,24 @@ class EventStepper:
         end_time: float,
     ) -> StepOutcome:
         """One compiled call towards ``end_time``, or up to the first guard zero in it."""
-        integrate = functions.integrate
-        n_sub = self.substeps_per_call
         while True:
-            h = min(self.step_length, self.max_substep, (end_time - time) / n_sub)
-            load_inputs(integrate, state, h)
-            integrate.evaluate()
-            res = integrate.res
-            states, guards, errors = res.states, res.guards, res.errors
+            remaining = end_time - time
+            if self.single_step_remainders and remaining <= min(self.step_length, self.max_substep):
+                n_sub, h = 1, remaining
+                step = functions.step
+                load_inputs(step, state, h)
+                step.evaluate()
+                res = step.res
+                states, guards = res.x_next[:, None], res.guards[:, None]
+                errors = res.error.reshape(1, 1)
+            else:
+                n_sub = self.substeps_per_call
+                h = min(self.step_length, self.max_substep, remaining / n_sub)
+                integrate = functions.integrate
+                load_inputs(integrate, state, h)
+                integrate.evaluate()
+                res = integrate.res
+                states, guards, errors = res.states, res.guards, res.errors
             crossed = guards <= 0
             if crossed.any():  # (the common case, every guard positive throughout, skips this)
                 # After the first step every guard must be positive, except a touchdown guard that
