@@ -8,5 +8,5 @@ registered on import).
 
 from slippery_biped_env import envs as _envs  # noqa: F401  (registers the envs)
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 __all__ = ["__version__"]

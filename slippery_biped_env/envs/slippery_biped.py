@@ -1,4 +1,4 @@
-"""``SlipperyBiped-v0/v1``: AMBER-3M walking on ground of random friction, HZD reference inside."""
+"""``SlipperyBiped-v0/v1/v2``: AMBER-3M walking on ground of random friction, HZD reference inside."""
 
 from __future__ import annotations
 
@@ -87,8 +87,15 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | 3 | swing knee | -1 | 1 | as above |
 
     Residual mode applies ``u = u_ref(x) + residual_scale * a``, torque mode ``u = 40 a``; either
-    way torques saturate at +-40 N m. The action is held for ``control_period`` seconds while the
-    reference controller acts continuously. Actions outside [-1, 1] are clipped.
+    way torques saturate at +-40 N m. The action is held for ``control_period`` seconds. With
+    ``reference_rate`` (v2's default) the reference controller is a sampled-data controller, as
+    on the robot: at every sample it computes ``u_ref`` from the state and the stance foot's
+    contact mode at that instant, and each motor holds ``u_ref + residual_scale * a`` until the
+    next sample (the action is held per motor: a touchdown that relabels the legs inside a sample
+    does not move it to another motor). Samples are taken every ``1 / reference_rate`` s from the
+    start of each control period and at every walking touchdown (impact), from the post-impact
+    state. With ``reference_rate=None`` (v0, v1) the reference acts in continuous time inside
+    the integration and the action is held in stance order. Actions outside [-1, 1] are clipped.
 
     ## Observation Space
     ``Box(low, high, (15,), float64)``, 16 with ``observe_friction``; stance order, no absolute
@@ -156,7 +163,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     or a physics fault (one of :data:`slippery_biped_env.hybrid.FAULT_REASONS`: ``painleve``,
     ``zeno``, ``contact_inconsistent``, ``contact_ambiguous``, ``contact_redundant``,
     ``impact_inconsistent``, ``impact_ambiguous``, ``non_finite``, ``step_underflow``,
-    ``stalled``; flight and double support are simulated, not faults). ``truncated`` only by
+    ``stalled``, ``substep_budget``, ``liftoff``; flight and double support are simulated, not
+    faults). The fault's detail and evidence are ``env.unwrapped._backend.simulator.fault``: a
+    ``painleve`` fault carries the Painleve quantities of its configuration (``J_z D^-1 Jt^T``
+    and ``mu_P = W_zz / |W_xz|`` per foot, ``det A`` of the two-contact problem), a ``zeno``
+    fault its accumulating edge with the event times. ``truncated`` only by
     the time limit of the registration: 3000 steps (30 s at the default 10 ms control period,
     30 or more walking steps).
 
@@ -167,9 +178,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     envs and stable-baselines3 reset a terminated copy before stepping it again.
 
     ## Arguments
-    ``gym.make("SlipperyBiped-v0", **kwargs)``; ``SlipperyBiped-v1`` differs only in its
-    reward defaults (marked v1). Each is checked when the env is made; a bad one raises a
-    ``TypeError`` (wrong kind) or a ``ValueError`` (out of range) that names it:
+    ``gym.make("SlipperyBiped-v2", **kwargs)``; ``SlipperyBiped-v1`` differs only in its
+    reference controller (continuous), ``SlipperyBiped-v0`` also in its reward defaults (marked
+    v0). Each is checked when the env is made; a bad one raises a ``TypeError`` (wrong kind) or
+    a ``ValueError`` (out of range) that names it:
 
     | Argument | Default | Meaning |
     |----------|---------|---------|
@@ -188,18 +200,34 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``control_period`` | ``0.01`` | s per env step |
     | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
     | ``observe_friction`` | ``False`` | append mu to the observation |
-    | ``progress_reward_weight`` | ``1.0`` (v1: ``0.0``) | weight of ``reward_progress`` |
+    | ``progress_reward_weight`` | ``0.0`` (v0: ``1.0``) | weight of ``reward_progress`` |
     | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
     | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
-    | ``speed_tracking_reward_weight`` | ``0.0`` (v1: ``1.0``) | its ``reward_speed_tracking`` |
+    | ``speed_tracking_reward_weight`` | ``1.0`` (v0: ``0.0``) | its ``reward_speed_tracking`` |
     | ``speed_tracking_width`` | ``0.1`` | m/s, width ``w`` of the speed-tracking bell |
     | ``render_mode`` | ``None`` | ``"human"`` or ``"rgb_array"`` (MuJoCo) |
     | ``width``, ``height`` | ``480, 360`` | rendered image size, pixels (rgb_array: at most the
     model's framebuffer, 1280 x 960) |
     | ``physics`` | ``"hybrid"`` | ``"hybrid"`` (exact) or ``"mujoco"`` (soft contact, for
     sim-to-sim; ``impact_loss`` NaN; see :mod:`slippery_biped_env.envs.mujoco_backend`) |
+    | ``reference_rate`` | ``1000.0`` (v0, v1: ``None``) | Hz of the sampled reference controller,
+    or ``None`` for continuous control; its period must divide ``control_period`` (and be a
+    whole number of MuJoCo's 0.5 ms steps with ``physics="mujoco"``) |
 
     ## Version History
+    - v2: the reference controller is sampled at ``reference_rate`` = 1000 Hz and held per motor
+      with the action (above), as on hardware, instead of acting in continuous time. With the
+      torque held, the contact problem at every instant has a known input, so the closed-loop
+      contact faults of the continuous IO law (``contact_inconsistent``) and the relabelling
+      chatter of either law (``zeno``) no longer end episodes on slippery ground. The reward,
+      observations and everything else are v1's.
+      The rate was chosen by measurement (``benchmarks/reference_rate.py``): the lowest rate at
+      which speed, MCOT+ and slip per step change by less than 2 %, and the lowest walkable grid
+      mu not at all, against the next allowed rate at least 4x higher, for sticky-0.30 and
+      slippery-0.30 under PD and IO. RATE_TABLE
+      Since 0.4, in every version (simulator corrections): a ``painleve`` fault carries its
+      Painleve quantities and a ``zeno`` fault its event times as evidence; results change only
+      where they used to end in a fault.
     - v1: the reward tracks the gait's nominal speed (``reward_speed_tracking``, weight 1)
       instead of paying for progress (weight 0), so walking faster than the gait no longer pays;
       the dynamics, observations and the other terms are those of v0.

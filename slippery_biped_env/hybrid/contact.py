@@ -25,8 +25,9 @@ Every function takes CasADi ``SX`` (for compiled simulation and optimisation) or
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -37,8 +38,10 @@ __all__ = [
     "AffineDomainDynamics",
     "Impact",
     "contact_impulse",
+    "describe_painleve",
     "domain_dynamics",
     "double_support_dynamics",
+    "painleve_evidence",
     "slipping_impact",
     "sticking_impact",
 ]
@@ -248,3 +251,68 @@ def contact_impulse(
         return np.full(rows.shape[0], np.nan), np.full_like(qd_minus, np.nan), determinant
     magnitudes = -np.linalg.solve(matrix, rows @ qd_minus)
     return magnitudes, qd_minus + inv_p @ magnitudes, determinant
+
+
+def painleve_evidence(
+    mass_matrix: np.ndarray, jacobians: list[np.ndarray], mu: list[float]
+) -> dict[str, Any]:
+    """The Painleve quantities of the slip problem of the feet on the ground, as numbers.
+
+    ``jacobians`` holds the (2 x n) ``[J_x; J_z]`` of each grounded foot (stance foot first) and
+    ``mu`` its friction. With every foot slipping in direction ``sigma_j``, the normal forces
+    solve ``A lambda_z = b`` with ``A_ij = J_z,i D^-1 (J_z,j - sigma_j mu_j J_x,j)^T``: one foot
+    gives the scalar ``J_z D^-1 Jt^T``, two feet a 2 x 2 matrix. Returned (JSON-ready), for the
+    slip directions with the smallest ``det A``: ``slip_directions``, ``matrix`` (A),
+    ``painleve_quantity`` (its determinant: not positive is a genuine Painleve configuration),
+    and per foot ``W = J D^-1 J^T`` as ``(W_xx, W_xz, W_zz)`` with
+    ``mu_painleve = W_zz / |W_xz|``, the friction at and above which that foot alone can be
+    Painleve (slipping towards the sign that makes ``W_zz - sigma mu W_xz`` vanish).
+    """
+    inverse = [np.linalg.solve(mass_matrix, jac.T) for jac in jacobians]  # D^-1 J^T per foot
+    feet = []
+    for jac, inv in zip(jacobians, inverse, strict=True):
+        w = jac @ inv
+        feet.append(
+            {
+                "W": [float(w[0, 0]), float(w[0, 1]), float(w[1, 1])],
+                "mu_painleve": float(w[1, 1] / abs(w[0, 1])) if w[0, 1] else float("inf"),
+            }
+        )
+    worst: dict[str, Any] | None = None
+    for sigmas in itertools.product((1, -1), repeat=len(jacobians)):
+        matrix = np.array(
+            [
+                [
+                    float(
+                        jacobians[i][1] @ (inverse[j][:, 1] - sigmas[j] * mu[j] * inverse[j][:, 0])
+                    )
+                    for j in range(len(jacobians))
+                ]
+                for i in range(len(jacobians))
+            ]
+        )
+        determinant = float(np.linalg.det(matrix))
+        if worst is None or determinant < worst["painleve_quantity"]:
+            worst = {
+                "slip_directions": list(sigmas),
+                "matrix": matrix.tolist(),
+                "painleve_quantity": determinant,
+            }
+    assert worst is not None
+    return {**worst, "mu": [float(m) for m in mu], "feet": feet}
+
+
+def describe_painleve(evidence: dict[str, Any]) -> str:
+    """One line of :func:`painleve_evidence` for a fault's detail."""
+    matrix = np.array(evidence["matrix"])
+    name = "J_z D^-1 Jt^T" if matrix.shape == (1, 1) else "det A"
+    factors = "; ".join(
+        f"foot {i}: W_zz = {foot['W'][2]:.4g}, W_xz = {foot['W'][1]:.4g}, "
+        f"mu_P = W_zz/|W_xz| = {foot['mu_painleve']:.4g}"
+        for i, foot in enumerate(evidence["feet"])
+    )
+    entries = ", ".join(f"{v:.4g}" for v in matrix.ravel())
+    return (
+        f"{name} = {evidence['painleve_quantity']:.4g} at slip directions "
+        f"{evidence['slip_directions']} and mu = {evidence['mu']} (A = [{entries}]; {factors})"
+    )

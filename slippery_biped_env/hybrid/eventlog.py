@@ -4,6 +4,9 @@ window that tells real accumulation of events (chattering) from a busy but finit
 from __future__ import annotations
 
 from collections import Counter, deque
+from typing import Any
+
+import numpy as np
 
 from slippery_biped_env.hybrid.events import Event
 
@@ -28,7 +31,9 @@ class EventLog:
         self.events, self._pending = [], []
         self._recent.clear()
 
-    def append(self, event: Event) -> str | None:
+    def append(self, event: Event) -> tuple[str, dict[str, Any]] | None:
+        """Log ``event``; if the Zeno window overflows, the fault's detail and its evidence
+        (the accumulating edge and the times of its events in the window)."""
         self.events.append(event)
         self._pending.append(event)
         self._recent.append((event.time, event.edge))
@@ -37,10 +42,20 @@ class EventLog:
         if len(self._recent) <= self.max_events or event.edge.startswith("fault:"):
             return None
         edge, count = Counter(edge for _, edge in self._recent).most_common(1)[0]
-        return (
+        times = [time for time, name in self._recent if name == edge]
+        gaps = np.diff(times) if len(times) > 1 else np.zeros(1)
+        detail = (
             f"{len(self._recent)} events within {self.window} s, {count} of them {edge!r} "
-            f"(the accumulating edge)"
+            f"(the accumulating edge) at t = {times[0]:.9f} ... {times[-1]:.9f} s, "
+            f"{gaps.min():.2e} to {gaps.max():.2e} s apart"
         )
+        evidence = {
+            "edge": edge,
+            "times": times,
+            "window_s": self.window,
+            "events": len(self._recent),
+        }
+        return detail, evidence
 
     @property
     def recent(self) -> tuple[tuple[float, str], ...]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -81,6 +82,10 @@ class Fault:
     reason: str
     time: float
     detail: str
+    #: The numbers behind the reason, JSON-ready: for ``painleve`` the Painleve quantities of
+    #: the configuration (:func:`.contact.painleve_evidence`), for ``zeno`` the accumulating
+    #: edge and its event times.
+    evidence: dict[str, Any] = field(default_factory=dict)
 
     def __str__(self) -> str:
         return f"{self.reason} at t = {self.time:.9f} s: {self.detail}"

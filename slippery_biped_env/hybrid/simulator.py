@@ -32,12 +32,16 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass, replace
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.hybrid.contact import contact_impulse
+from slippery_biped_env.hybrid.contact import (
+    contact_impulse,
+    describe_painleve,
+    painleve_evidence,
+)
 from slippery_biped_env.hybrid.controller import Controller, PassiveController
 from slippery_biped_env.hybrid.decisions import (
     GROUND_TOL,
@@ -215,6 +219,7 @@ class HybridSimulator:
         self._impacts = 0  # impacts since reset (a sample clock restarts at each)
         #: Under a sample clock: the held input of the current advance, per motor (N m).
         self._held_per_motor = np.zeros(self._m)
+        self._next_sample_s = math.inf  # s, when a sample clock takes its next sample
         self._starting = False
         self._x = np.zeros(2 * self._n + len(ACCOUNTS))
         self._time = 0.0
@@ -357,6 +362,8 @@ class HybridSimulator:
             step_size=self._stepper.step_length,
             held=self._held.copy(),
             reference_sample=self._reference_sample.copy(),
+            held_per_motor=self._held_per_motor.copy(),
+            next_sample_s=self._next_sample_s,
             stance_leg=self._stance,
             domain=self._domain,
             modes=self._modes,
@@ -386,6 +393,8 @@ class HybridSimulator:
         self._time, self._stepper.step_length = state.time, state.step_size
         self._held = state.held.copy()
         self._reference_sample = state.reference_sample.copy()
+        self._held_per_motor = state.held_per_motor.copy()
+        self._next_sample_s = state.next_sample_s
         self._stance, self._domain, self._modes = state.stance_leg, state.domain, state.modes
         self._mu_feet, self._boundaries = state.mu_feet.copy(), state.boundaries.copy()
         self._stepper.guards = state.guards.copy()
@@ -508,6 +517,7 @@ class HybridSimulator:
         self._is_reset = True
         self._starting = True  # until the start is decided (a start is a sample instant)
         self._held_per_motor = np.zeros(self._m)
+        self._next_sample_s = self._time  # a start is a sample instant
         self._record_sample()
 
     # ----------------------------------------------------------------- advancing
@@ -564,32 +574,35 @@ class HybridSimulator:
                 return
 
     def _run_sampled(self, end_time: float, duration: float, held: np.ndarray) -> None:
-        """Samples of the controller until ``end_time``, each held until the next; an impact
-        takes its own sample (:meth:`_impact`) and restarts the clock."""
+        """Samples of the controller until ``end_time``, each held until the next.
+
+        The clock runs across calls: the next sample is due one period after the last, which
+        was taken at the start or at the last impact (:meth:`_impact` samples at once and
+        restarts the clock), so the motion after a touchdown depends on the post-impact state
+        alone, however the caller splits time into calls. A new held input (an action) takes
+        effect at once, added to the reference torque of the sample being held."""
         assert self.sample_clock is not None
         period = self.sample_clock.period_s
+        slack = 1e-9 * period  # a sample due this close to a time is taken at it
         self._held_per_motor = self._to_motors(held)
-        until_impact = self.sample_clock.resample_at_impact
-        # A sample this close to the end would be a sliver of round-off: the last one runs on.
-        slack = 1e-9 * period
-        self._sample(self.foot_modes[0])
+        self._held = self._reference_sample + self._held_per_motor[self._actuator_order()]
+        if self._next_sample_s <= self._time + slack:
+            self._sample(self.foot_modes[0])
         self._settle_contacts()
-        while self._fault is None:
-            sample_end = self._time + period
-            if sample_end >= end_time - slack:
-                sample_end = end_time
-            impacts = self._impacts
-            self._run_until(sample_end, duration, until_impact=until_impact)
-            if end_time - self._time <= 1e-13 * max(1.0, end_time):
-                return
-            if self._impacts == impacts:  # (an impact has sampled already)
+        while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
+            stop = min(self._next_sample_s, end_time)
+            if stop >= end_time - slack:
+                stop = end_time
+            self._run_until(stop, duration, until_impact=self.sample_clock.resample_at_impact)
+            if self._fault is None and self._next_sample_s <= self._time + slack:
                 self._sample(self.foot_modes[0])
                 self._settle_contacts()
 
     def _sample(self, stance_mode: Domain) -> None:
         """The controller's torque now, from the state and the stance foot's contact mode
-        (sticking, slipping or in the air), held with the held input per motor from here on."""
-        assert self._reference is not None
+        (sticking, slipping or in the air), held with the held input per motor from here on,
+        until the next sample one period later."""
+        assert self._reference is not None and self.sample_clock is not None
         mode = stance_mode.kind if stance_mode.kind in ("slip", "flight") else "stick"
         sigma = float(stance_mode.slip_direction or 1)
         q, qd = self._x[: self._n], self._x[self._n : 2 * self._n]
@@ -598,6 +611,7 @@ class HybridSimulator:
             self._set_fault("non_finite", f"the sampled reference torque is {reference.tolist()}")
         self._reference_sample = reference
         self._held = reference + self._held_per_motor[self._actuator_order()]
+        self._next_sample_s = self._time + self.sample_clock.period_s
 
     def _settle_contacts(self) -> None:
         """After a new sample: decide the contact modes again if the new input leaves the
@@ -1130,16 +1144,37 @@ class HybridSimulator:
         self._stepper.separating = None  # guards are re-read after every event
         zeno = self._log_book.append(event)
         if zeno is not None:
-            self._set_fault("zeno", zeno)
+            self._set_fault("zeno", zeno[0], zeno[1])
 
-    def _set_fault(self, reason: str, detail: str) -> NoReturn:
+    def _set_fault(
+        self, reason: str, detail: str, evidence: dict[str, Any] | None = None
+    ) -> NoReturn:
         """End the simulation, logged as the event ``fault:<reason>``; stops the transition in
-        progress (no later step of it may change the state or log more events)."""
+        progress (no later step of it may change the state or log more events). A ``painleve``
+        fault carries the Painleve quantities of the configuration as its evidence."""
         if self._fault is None:
             state = self._snapshot()
-            self._fault = Fault(reason=reason, time=self._time, detail=detail)
+            if reason == "painleve" and evidence is None:
+                evidence = self._painleve_evidence()
+                if evidence:
+                    detail += f"; evidence: {describe_painleve(evidence)}"
+            self._fault = Fault(reason, self._time, detail, evidence or {})
             self._log(state, f"fault:{reason}")
         raise _Halt
+
+    def _painleve_evidence(self) -> dict[str, Any]:
+        """:func:`.contact.painleve_evidence` of the feet at ground level (stance foot first)."""
+        terms = self.biped.evaluate(self.q, self.qd)
+        grounded = [
+            leg
+            for leg in (self._stance, self.swing_leg)
+            if abs(terms.feet[leg].position[1]) <= _GROUND_TOL
+        ]
+        if not grounded or not np.all(np.isfinite(self._x)):
+            return {}
+        mu = [float(self.friction.mu_at(terms.feet[leg].position[0])) for leg in grounded]
+        jacobians = [np.asarray(terms.feet[leg].jacobian) for leg in grounded]
+        return painleve_evidence(terms.mass_matrix, jacobians, mu)
 
     def _check_held(self, held_input: np.ndarray | None) -> np.ndarray:
         if held_input is None:

@@ -52,6 +52,8 @@ class SimulatorState:
     step_size: float  # the adaptive step the next call starts from
     held: np.ndarray  # the input held now, stance order (N m)
     reference_sample: np.ndarray  # a sampled controller's last torque, stance order (N m)
+    held_per_motor: np.ndarray  # a sampled controller's held input, per motor (N m)
+    next_sample_s: float  # when a sampled controller samples next (s; inf if continuous)
     stance_leg: str
     domain: Domain
     modes: FootModes

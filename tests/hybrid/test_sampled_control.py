@@ -56,7 +56,8 @@ def test_a_held_input_is_held_per_motor_across_a_touchdown_inside_a_sample(amber
 
 def test_an_impact_takes_a_sample_under_the_default_clock(amber, slippery):
     """Resampled at impacts: the held input changes at the touchdown instant, on the new
-    stance leg, and stays constant from there to the next sample."""
+    stance leg, and stays constant from there to the next sample one period later (the clock
+    runs across the control periods: their boundaries take no sample of their own)."""
     sim = _walking(amber, slippery, SampleClock(0.005), mu=1.0, record=True)
     for _ in range(110):
         sim.advance(0.01)
@@ -65,8 +66,7 @@ def test_an_impact_takes_a_sample_under_the_default_clock(amber, slippery):
     assert impacts
     t = impacts[0]
     before = rows.held_input[rows.time < t - 1e-12][-1]
-    # the sample lasts 5 ms, or to the end of the control period (which takes a new one)
-    end = min(t + 0.005, np.ceil(t / 0.01) * 0.01)
+    end = t + 0.005  # the sample lasts one period from the impact, across control periods
     after = rows.held_input[(rows.time > t + 1e-12) & (rows.time < end - 1e-9)]
     assert after.size and np.abs(after - after[0]).max() <= 1e-12
     assert np.abs(after[0] - before).max() > 1e-3  # a new sample, not the old one carried on

@@ -1,0 +1,106 @@
+"""SlipperyBiped-v2: the sampled reference controller's contract on both backends."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.envs import DEFAULT_REFERENCE_RATE_HZ, LATEST_ENV_ID
+from slippery_biped_env.envs.slippery_biped import INFO_KEYS
+from slippery_biped_env.envs.task import REWARD_KEYS
+
+
+@pytest.fixture(scope="module")
+def env():
+    environment = gym.make(LATEST_ENV_ID, friction=(0.05, 1.0))
+    yield environment
+    environment.close()
+
+
+def test_v2_is_the_newest_version_and_samples_its_reference():
+    assert LATEST_ENV_ID == "SlipperyBiped-v2"
+    made = gym.make(LATEST_ENV_ID)
+    assert made.unwrapped.reference_rate == DEFAULT_REFERENCE_RATE_HZ
+    simulator = made.unwrapped._backend.simulator
+    assert simulator.sample_clock.rate_hz == pytest.approx(DEFAULT_REFERENCE_RATE_HZ)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*out of date.*")
+        for old in ("SlipperyBiped-v0", "SlipperyBiped-v1"):  # continuous, as they were
+            assert gym.make(old).unwrapped.reference_rate is None
+
+
+def test_check_env_passes_without_warnings():
+    made = gym.make(LATEST_ENV_ID)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(made.unwrapped, skip_render_check=True)
+    made.close()
+
+
+def test_same_seed_same_trajectory_and_every_info_key(env):
+    def rollout(seed):
+        observation, info = env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        observations, infos = [observation], [info]
+        for _ in range(120):
+            action = np.clip(rng.normal(0.0, 0.3, 4), -1, 1)
+            observation, reward, terminated, truncated, info = env.step(action)
+            observations.append(observation)
+            infos.append(info)
+            assert reward == sum(info[key] for key in REWARD_KEYS)
+            if terminated or truncated:
+                break
+        return np.array(observations), infos
+
+    first, infos = rollout(4)
+    second, _ = rollout(4)
+    np.testing.assert_array_equal(first, second)
+    assert set(INFO_KEYS) <= set(infos[-1])
+    assert all(np.isfinite(o).all() for o in first)
+
+
+def test_the_reported_reference_torque_is_the_sample_held_with_the_action(env):
+    env.reset(seed=2, options={"friction": 1.0})
+    action = np.array([0.5, -0.5, 0.25, -0.25])
+    _, _, _, _, info = env.step(action)
+    expected = np.clip(info["reference_torque"] + 10.0 * action, -40, 40)
+    np.testing.assert_allclose(info["torque"], expected, atol=1e-9)
+
+
+def test_mujoco_backend_samples_at_the_same_rate():
+    made = gym.make(LATEST_ENV_ID, physics="mujoco", friction=1.0, reference_rate=500.0)
+    made.reset(seed=0)
+    backend = made.unwrapped._backend
+    assert backend.sample_clock.rate_hz == pytest.approx(500.0)
+    assert backend._steps_per_sample == 4  # 2 ms of 0.5 ms steps
+    _, _, terminated, _, info = made.step(np.zeros(4))
+    assert not terminated and np.isfinite(info["torque"]).all()
+    made.close()
+
+
+@pytest.mark.parametrize(
+    ("rate", "error", "match"),
+    [
+        (0.0, ValueError, "reference_rate must be a positive number"),
+        (-100.0, ValueError, "reference_rate must be a positive number"),
+        (float("nan"), ValueError, "reference_rate must be a positive number"),
+        ("1000", TypeError, "reference_rate must be a number"),
+        (True, TypeError, "reference_rate must be a number"),
+        (150.0, ValueError, "divide the control period"),  # 1.5 samples per period
+        (30.0, ValueError, "divide the control period"),  # slower than one sample per period
+    ],
+)
+def test_bad_reference_rate_is_named(rate, error, match):
+    with pytest.raises(error, match=match):
+        gym.make(LATEST_ENV_ID, reference_rate=rate)
+
+
+def test_a_rate_that_is_no_whole_number_of_mujoco_steps_is_named():
+    gym.make(LATEST_ENV_ID, reference_rate=4000.0)  # 0.25 ms: fine on the exact physics
+    with pytest.raises(ValueError, match="whole number of the physics timestep"):
+        gym.make(LATEST_ENV_ID, physics="mujoco", reference_rate=4000.0)
