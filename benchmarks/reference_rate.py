@@ -17,10 +17,16 @@ for both gaits under both controllers. The lowest qualifying rate is v2's defaul
 
 Every finished episode is appended to ``--output`` (JSON lines) at once: Ctrl-C loses nothing, and
 a rerun with the same output runs only what is missing. ``--report`` prints the tables from an
-output file without running anything.
+output file without running anything. The whole grid at every rate costs hours on two cores (a
+4 kHz episode runs at a few simulated seconds per second), so it is run in two stages into one
+output: the metrics at the operating points for every rate with a few seeds, then the full grid
+with 10 seeds for the candidate rate and its 4x comparison:
+
+    python benchmarks/reference_rate.py --seeds 3 --mus 0.15,0.2,0.3,1.0
+    python benchmarks/reference_rate.py --seeds 10 --rates 1000,4000
 
 Run: ``python benchmarks/reference_rate.py [--seeds 10] [--seconds 20] [--workers 2]
-[--output reference_rate.jsonl] [--rates 100,200,...] [--report]``.
+[--output reference_rate.jsonl] [--rates 100,200,...] [--mus ...] [--report]``.
 """
 
 from __future__ import annotations
@@ -57,7 +63,9 @@ WALK_SHARE = 0.95
 TRANSIENT_S = 5.0
 
 
-def specs(seeds: int, rates: tuple[float | None, ...]) -> list[EpisodeSpec]:
+def specs(
+    seeds: int, rates: tuple[float | None, ...], mus: tuple[float, ...] = MU_GRID
+) -> list[EpisodeSpec]:
     out = []
     for rate in rates:
         for gait in GAITS:
@@ -66,7 +74,7 @@ def specs(seeds: int, rates: tuple[float | None, ...]) -> list[EpisodeSpec]:
                 kwargs = frozen_kwargs(
                     {"gait": gait, "reference_controller": controller, "reference_rate": rate}
                 )
-                for mu in MU_GRID:
+                for mu in mus:
                     for seed in range(seeds):
                         out.append(
                             EpisodeSpec(
@@ -106,7 +114,7 @@ def _spec_key(spec: EpisodeSpec) -> tuple[Any, ...]:
 
 
 def run(args: argparse.Namespace) -> None:
-    todo = specs(args.seeds, args.rates)
+    todo = specs(args.seeds, args.rates, args.mus)
     done = _load(args.output)
     remaining = [s for s in todo if _spec_key(s) not in done]
     # One chunk per (config, mu): the worker reuses its env across the seeds.
@@ -247,6 +255,13 @@ def main(argv: list[str] | None = None) -> int:
         type=_rates,
         default=RATES,
         help="comma-separated Hz, 'continuous' for the continuous controller",
+    )
+    parser.add_argument(
+        "--mus",
+        type=lambda text: tuple(float(part) for part in text.split(",")),
+        default=MU_GRID,
+        help="comma-separated friction coefficients (default: the grid; the metrics need "
+        "mu >= 0.15, the lowest walkable mu the whole grid)",
     )
     parser.add_argument("--report", action="store_true", help="only print the tables")
     args = parser.parse_args(argv)

@@ -1,4 +1,5 @@
-"""Soak test of SlipperyBiped-v0: many random-residual steps over the whole range of its settings.
+"""Soak test of SlipperyBiped (the newest version by default): random-residual steps over the
+whole range of its settings.
 
 Every episode draws its settings: a shipped gait (all of them), the PD or the IO-linearising
 reference, a friction patch layout, mu uniform in [0.01, 2] (drawn by the env), a reset noise up
@@ -9,6 +10,10 @@ to 0.1, and a residual amplitude; each step's action is that amplitude times a u
 * NaN or infinite values in observations, rewards and info (MCOT+ is NaN by definition when the
   robot has made no forward progress, and is not counted then);
 * termination reasons, and any that is not one of the documented ones;
+* physics faults apart from falls: their share of the episodes, and every ``painleve`` ending
+  with its mu and its Painleve quantity (a non-positive ``J_z D^-1 Jt^T`` or ``det A`` in the
+  fault's evidence proves a genuine Painleve configuration; forward slip on dry ground can be
+  one, above mu of about 0.4-0.5, and the soak draws mu up to 2);
 * the largest energy-balance error of one step,
   ``|dE - (motor_work - friction_work - impact_loss)|``, in J and relative to the energy.
 
@@ -39,8 +44,8 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
-from slippery_biped_env.envs import ENV_ID
+import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.gait import shipped_gaits
 from slippery_biped_env.hybrid import FAULT_REASONS
@@ -70,6 +75,8 @@ class Report:
     max_energy_error_j: float = 0.0
     max_energy_error_relative: float = 0.0
     max_energy_error_at: dict[str, Any] = field(default_factory=dict)
+    #: Every painleve ending: mu, the Painleve quantity of its evidence, and whether it proves it.
+    painleve: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0
     interrupted: bool = False
 
@@ -77,7 +84,16 @@ class Report:
     def passed(self) -> bool:
         return not self.exceptions and not self.non_finite and not self.unnamed_terminations
 
+    @property
+    def faults(self) -> int:
+        return sum(n for reason, n in self.terminations.items() if reason in FAULT_REASONS)
+
+    @property
+    def proven_painleve(self) -> int:
+        return sum(1 for ending in self.painleve if ending["proven"])
+
     def as_dict(self) -> dict[str, Any]:
+        episodes = max(self.episodes, 1)
         return {
             "passed": self.passed,
             "steps": self.steps,
@@ -90,6 +106,9 @@ class Report:
             "non_finite_where": dict(self.non_finite),
             "terminations": dict(self.terminations.most_common()),
             "unnamed_terminations": dict(self.unnamed_terminations),
+            "fault_share": self.faults / episodes,
+            "fault_share_without_proven_painleve": (self.faults - self.proven_painleve) / episodes,
+            "painleve_endings": self.painleve,
             "max_energy_error_j": self.max_energy_error_j,
             "max_energy_error_relative": self.max_energy_error_relative,
             "max_energy_error_at": self.max_energy_error_at,
@@ -97,6 +116,22 @@ class Report:
             "steps_per_s": round(self.steps / self.wall_s, 1) if self.wall_s else None,
             "interrupted": self.interrupted,
         }
+
+
+def _painleve_ending(env: gym.Env, config: dict[str, Any]) -> dict[str, Any]:
+    """A painleve ending's mu and Painleve quantity, from the fault's evidence."""
+    fault = getattr(env.unwrapped._backend, "simulator", None)
+    fault = None if fault is None else fault.fault
+    evidence = {} if fault is None else fault.evidence
+    quantity = evidence.get("painleve_quantity")
+    return {
+        "mu": config.get("mu"),
+        "layout": config["layout"],
+        "painleve_quantity": quantity,
+        "feet_on_ground": len(evidence.get("feet", [])),
+        "mu_painleve": [foot["mu_painleve"] for foot in evidence.get("feet", [])],
+        "proven": quantity is not None and quantity <= 0,
+    }
 
 
 def _non_finite(info: dict[str, Any], start_x: float) -> list[str]:
@@ -132,7 +167,7 @@ class Soak:
         key = (gait, controller, layout)
         if key not in self.envs:
             self.envs[key] = gym.make(
-                ENV_ID,
+                self.args.env_id,
                 gait=gait,
                 reference_controller=controller,
                 friction=MU_RANGE,
@@ -173,6 +208,8 @@ class Soak:
                 if terminated:
                     reason = info["termination_reason"]
                     report.terminations[reason] += 1
+                    if reason == "painleve":
+                        report.painleve.append(_painleve_ending(env, config))
                     if reason not in NAMED_REASONS:
                         report.unnamed_terminations[str(reason)] += 1
                     return
@@ -244,6 +281,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000, help="env steps in all")
     parser.add_argument("--seed", type=int, default=0, help="seed of every random draw")
+    parser.add_argument("--env-id", default=LATEST_ENV_ID, help="the env version to soak")
     parser.add_argument("--max-noise", type=float, default=0.1, help="largest reset noise, rad")
     parser.add_argument(
         "--episode-steps", type=int, default=1000, help="longest episode, env steps (10 s)"
@@ -267,6 +305,7 @@ def main() -> int:
         f" episodes, {len(report.exceptions)} uncaught exceptions,"
         f" {sum(report.non_finite.values())} non-finite values,"
         f" {sum(report.unnamed_terminations.values())} unnamed terminations,"
+        f" {report.faults} faults ({report.proven_painleve} proven painleve),"
         f" largest energy-balance error {report.max_energy_error_j:.3g} J"
         f" ({report.max_energy_error_relative:.3g} relative)"
         + (" [interrupted]" if report.interrupted else ""),

@@ -74,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python eval.py",
         description="Evaluate the reference HZD controllers and the shipped residual-RL agents "
-        "of SlipperyBiped-v0 on falls and MCOT+ across friction and speed, and reproduce the "
+        "of SlipperyBiped-v2 on falls and MCOT+ across friction and speed, and reproduce the "
         "paper's claims: results table, report with tables, figures, optional video and "
         "Minari datasets.",
         epilog=_EPILOG.format(**MEASURED),

@@ -83,6 +83,8 @@ def save_reference_dataset(
 
     if episodes < 1:
         raise ValueError(f"--dataset-episodes must be at least 1, not {episodes}")
+    # Minari joins a relative MINARI_DATASETS_PATH to the data path a second time: absolute only.
+    root = Path(root).resolve()
     identifier = dataset_id(gait, controller)
     kwargs = {
         "gait": gait,
@@ -143,7 +145,8 @@ def save_reference_dataset(
                 algorithm_name=f"{agent} ({controller} reference controller, zero residual)",
                 description=(
                     f"{episodes} episodes of the HZD reference controller ({controller}) on the "
-                    f"{gait} gait of SlipperyBiped-v0, {episode_seconds:g} s each; friction per "
+                    f"{gait} gait of {getattr(env.spec, 'id', 'SlipperyBiped')}, "
+                    f"{episode_seconds:g} s each; friction per "
                     "episode in the episode metadata's options (reset(seed, options) replays it)."
                 ),
             )

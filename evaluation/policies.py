@@ -16,7 +16,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
 from slippery_biped_env.gait.library import FAMILIES
 
@@ -66,7 +66,7 @@ class Candidate:
     reference: bool
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     checkpoint: Path | None = None
-    env_id: str = ENV_ID
+    env_id: str = LATEST_ENV_ID
 
     @property
     def family(self) -> str | None:

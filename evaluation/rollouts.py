@@ -41,7 +41,14 @@ class Rollout:
     slip_distance_m: list[float] = field(default_factory=list)  # cumulative
     events: list[tuple[float, str]] = field(default_factory=list)  # (time, edge), exact times
     frames: list[np.ndarray] = field(default_factory=list)  # rendered images, if asked for
+    frame_time_s: list[float] = field(default_factory=list)  # the time of each frame
     termination_reason: str | None = None
+    agent: str = "reference"  # whose policy ran
+
+    @property
+    def label(self) -> str:
+        """What a video panel of this rollout is captioned with (the time is added per frame)."""
+        return f"{self.agent}: {self.gait}, {self.controller}, mu = {self.mu:g}"
 
     @property
     def joint_angles(self) -> np.ndarray:
@@ -79,6 +86,7 @@ def record(
     base: Any = env.unwrapped  # SlipperyBipedEnv: control_period, gait, qpos
     policy = load_policy(agent, env.action_space)
     rollout = Rollout(gait, controller, mu, float(base.control_period), base.gait.alpha.copy())
+    rollout.agent = agent
 
     def sample(step: int, observation: np.ndarray, info: dict) -> None:
         rollout.time_s.append(step * rollout.control_period_s)
@@ -91,6 +99,7 @@ def record(
         rollout.events.extend((float(e["time"]), str(e["edge"])) for e in info["events"])
         if render_every and step % render_every == 0:
             rollout.frames.append(np.asarray(env.render()))
+            rollout.frame_time_s.append(step * rollout.control_period_s)
 
     try:
         observation, info = env.reset(seed=seed)

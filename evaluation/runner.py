@@ -30,7 +30,7 @@ import slippery_biped_env  # noqa: F401  (registers the env)
 from evaluation.policies import Policy, load_policy
 from evaluation.results import TIME_LIMIT, EpisodeResult
 from evaluation.sweep import EpisodeSpec
-from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.metrics import mcot_plus, walks
 
@@ -91,9 +91,9 @@ _policies: dict[tuple[str, tuple[Any, ...]], Policy] = {}
 
 
 def make_env(
-    kwargs: dict[str, Any], episode_seconds: float, env_id: str = ENV_ID, **extra: Any
+    kwargs: dict[str, Any], episode_seconds: float, env_id: str = LATEST_ENV_ID, **extra: Any
 ) -> gym.Env:
-    """The env (``SlipperyBiped-v0`` by default) with these keyword arguments, truncated after
+    """The env (the newest version by default) with these keyword arguments, truncated after
     ``episode_seconds``."""
     period = float(kwargs.get("control_period", 0.01))
     steps = max(1, round(episode_seconds / period))

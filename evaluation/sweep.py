@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from evaluation.policies import REFERENCE_CONTROLLERS, Candidate
-from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.backend import BACKENDS
 from slippery_biped_env.gait.library import load_gait
 
@@ -43,7 +43,7 @@ class EpisodeSpec:
     seed: int
     speed_mps: float  # the gait's nominal speed
     env_kwargs: tuple[tuple[str, Any], ...]  # gym.make keyword arguments, less friction
-    env_id: str = ENV_ID
+    env_id: str = LATEST_ENV_ID
 
     @property
     def key(self) -> tuple[str, str, str, float, int]:
@@ -139,7 +139,7 @@ class Sweep:
                     for controller in self.controllers:
                         kwargs = {"gait": gait, "reference_controller": controller}
                         runs.append(
-                            (candidate.name, controller, gait, speeds[gait], kwargs, ENV_ID)
+                            (candidate.name, controller, gait, speeds[gait], kwargs, LATEST_ENV_ID)
                         )
             else:
                 own = load_gait(candidate.gait)

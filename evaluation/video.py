@@ -3,7 +3,8 @@
 Rendering needs an OpenGL backend; on a machine without a display ``eval.py`` sets
 ``MUJOCO_GL=egl`` (``osmesa`` is the software fallback). Frames are encoded with imageio's FFmpeg
 plugin (the ``video`` extra: ``imageio-ffmpeg`` ships the ffmpeg binary) into a temporary file,
-moved into place when complete.
+moved into place when complete. Each panel is captioned with its policy, gait, controller, mu
+and the time of the frame.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 from evaluation.results import atomic_path
 from evaluation.rollouts import Rollout
 
-__all__ = ["check_rendering", "video_available", "write_video"]
+__all__ = ["caption", "check_rendering", "video_available", "write_video"]
 
 
 def video_available() -> str | None:
@@ -45,6 +46,18 @@ def check_rendering() -> str | None:
     return None
 
 
+def caption(frame: np.ndarray, text: str) -> np.ndarray:
+    """``frame`` with ``text`` written on a dark band along its top edge."""
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(np.ascontiguousarray(frame[..., :3]))
+    draw = ImageDraw.Draw(image)
+    *_, bottom = draw.textbbox((6, 4), text)
+    draw.rectangle((0, 0, image.width, bottom + 4), fill=(20, 20, 20))
+    draw.text((6, 4), text, fill=(255, 255, 255))
+    return np.asarray(image)
+
+
 def write_video(path: Path, rollouts: list[Rollout], fps: float) -> Path:
     """Tile each rollout's frames side by side; one that ended early holds its last frame."""
     import imageio.v2 as imageio
@@ -64,7 +77,12 @@ def write_video(path: Path, rollouts: list[Rollout], fps: float) -> Path:
         )
         try:
             for index in range(length):
-                frames = [r.frames[min(index, len(r.frames) - 1)] for r in rollouts]
+                frames = []
+                for rollout in rollouts:
+                    k = min(index, len(rollout.frames) - 1)
+                    time = rollout.frame_time_s[k] if rollout.frame_time_s else k / fps
+                    text = f"{rollout.label}, t = {time:.2f} s"
+                    frames.append(caption(rollout.frames[k], text))
                 writer.append_data(np.concatenate(frames, axis=1))
         finally:
             writer.close()

@@ -19,6 +19,15 @@ TEST_MODELS = Path(__file__).parent / "models"
 ROBOTS = {"amber3m": "amber3m", "rabbit": TEST_MODELS / "rabbit.xml"}
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _sb3_logs_in_pytest_tmp(tmp_path_factory: pytest.TempPathFactory):
+    """stable-baselines3 makes a ``SB3-<date>`` log folder in the system temp directory for
+    every model without a log folder of its own: keep those under pytest's tmp paths."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3-logs")))
+        yield
+
+
 @pytest.fixture(scope="session", params=sorted(ROBOTS))
 def biped(request: pytest.FixtureRequest) -> BipedDynamics:
     return BipedDynamics.from_robot(ROBOTS[request.param])

@@ -220,7 +220,7 @@ class MujocoBackend:
             per_motor = np.empty_like(held)
             per_motor[self.biped.labellings[self.stance_leg].actuator_order] = held
             held = per_motor
-        self._since_sample = None  # every control period starts with a sample
+        self._since_sample: int | None = None  # every control period starts with a sample
         report = StepReport(impact_loss=math.nan)
         before = dict(self._totals)
         for _ in range(max(1, round(duration_s * self._substeps_per_s))):
@@ -236,10 +236,46 @@ class MujocoBackend:
         return report
 
     def get_state(self) -> dict[str, Any]:
-        raise NotImplementedError("the MuJoCo backend does not save and restore states yet")
+        """MuJoCo's integration state (``mj_getState``: time, qpos, qvel, controls, the
+        solver's warm start) and this backend's own bookkeeping: contacts, modes, the stance
+        foot, the sample clock, the running totals and the ground."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, physics, spec)
+        return {
+            "mujoco": physics,
+            "stance": self._stance,
+            "contact": self._contact.copy(),
+            "left_ground_s": self._left_ground_s.copy(),
+            "modes": list(self._modes),
+            "forces": self._forces.copy(),
+            "torque": self._torque.copy(),
+            "reference_torque": self._reference_torque.copy(),
+            "reference_motor": self._reference_motor.copy(),
+            "since_sample": self._since_sample,
+            "totals": dict(self._totals),
+            "field": self._field,
+        }
 
     def set_state(self, state: dict[str, Any]) -> None:
-        raise NotImplementedError("the MuJoCo backend does not save and restore states yet")
+        """Continue from :meth:`get_state` (of this or an identical backend) bit for bit."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.asarray(state["mujoco"], dtype=float)
+        if physics.shape != (mujoco.mj_stateSize(self.model, spec),):
+            raise ValueError("the state belongs to a MuJoCo backend of another model")
+        mujoco.mj_setState(self.model, self.data, physics, spec)
+        mujoco.mj_forward(self.model, self.data)  # derived quantities of the restored state
+        self._stance = int(state["stance"])
+        self._contact = state["contact"].copy()
+        self._left_ground_s = state["left_ground_s"].copy()
+        self._modes = list(state["modes"])
+        self._forces = state["forces"].copy()
+        self._torque = state["torque"].copy()
+        self._reference_torque = state["reference_torque"].copy()
+        self._reference_motor = state["reference_motor"].copy()
+        self._since_sample = state["since_sample"]
+        self._totals = dict(state["totals"])
+        self.set_ground(state["field"])
 
     def snapshot(self) -> Snapshot:
         stance, other = self._stance, 1 - self._stance
@@ -273,7 +309,7 @@ class MujocoBackend:
         self._torque = np.zeros(len(self._limits))
         self._reference_torque = np.zeros(len(self._limits))
         self._reference_motor = np.zeros(len(self._limits))  # the last sample, per motor
-        self._since_sample: int | None = None  # mj_steps since the last sample
+        self._since_sample = None  # mj_steps since the last sample
         self._totals = dict.fromkeys(_TOTALS, 0.0)
         self._read_contacts(report=None)
 
@@ -309,8 +345,8 @@ class MujocoBackend:
             self._reference_motor[order] = np.clip(reference, limits[:, 0], limits[:, 1])
             stance_held = held if clock is None else held[order]
             data.ctrl[order] = np.clip(reference + stance_held, limits[:, 0], limits[:, 1])
-            self._since_sample = 0
-        self._since_sample += 1
+            since = 0
+        self._since_sample = (since or 0) + 1
         self._reference_torque = self._reference_motor[order]
         self._torque = data.ctrl[order].copy()
         joint_velocity = data.qvel[self._actuated_dofs]

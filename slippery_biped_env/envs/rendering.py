@@ -8,12 +8,42 @@ Gymnasium's MuJoCo viewer window.
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 
-__all__ = ["BipedRenderer"]
+__all__ = ["BipedRenderer", "NoDisplay", "require_display"]
+
+_NO_DISPLAY = (
+    "render_mode='human' opens a window and needs a display ({why}); on a machine without one "
+    "use render_mode='rgb_array' with MUJOCO_GL=egl (or osmesa), which renders offscreen"
+)
+
+
+class NoDisplay(RuntimeError):
+    """Human rendering was asked for on a machine without a display."""
+
+
+def require_display() -> None:
+    """Raise :class:`NoDisplay` unless a window can be opened.
+
+    Checked before any window is made: without a display GLFW fails an assertion inside the
+    viewer and aborts the whole process, with no Python exception to catch.
+    """
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise NoDisplay(_NO_DISPLAY.format(why="neither DISPLAY nor WAYLAND_DISPLAY is set"))
+    try:
+        import glfw
+    except ImportError as error:  # (mujoco's viewer needs it)
+        raise NoDisplay(_NO_DISPLAY.format(why=f"glfw cannot be imported: {error}")) from None
+    if not glfw.init() or glfw.get_primary_monitor() is None:
+        raise NoDisplay(_NO_DISPLAY.format(why="GLFW finds no monitor"))
+
 
 _PATCH_RGBA = np.array([0.15, 0.45, 1.0, 0.0])
 _SLIP_RGBA = np.array([0.9, 0.1, 0.1, 0.9])
@@ -33,6 +63,7 @@ class BipedRenderer:
         if render_mode == "rgb_array":
             self._offscreen = mujoco.Renderer(model, height=height, width=width)
         else:
+            require_display()
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
             self._viewer = MujocoRenderer(model, self.data, width=width, height=height)

@@ -1,4 +1,5 @@
-"""``SlipperyBiped-v0/v1/v2``: AMBER-3M walking on ground of random friction, HZD reference inside."""
+"""``SlipperyBiped-v0/v1/v2``: AMBER-3M walking on ground of random friction, HZD reference
+inside."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs import arguments
 from slippery_biped_env.envs.backend import BACKENDS, PhysicsBackend, make_backend
 from slippery_biped_env.envs.physics import WalkerPhysics
-from slippery_biped_env.envs.rendering import BipedRenderer
+from slippery_biped_env.envs.rendering import BipedRenderer, require_display
 from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.gait.poincare import StepFailed
@@ -295,6 +296,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
+        if render_mode == "human":
+            require_display()  # before any work: without a display the viewer aborts Python
         self._render_size = arguments.image_size(width, height)
         arguments.gait(gait)
         timestep = _fixed_timestep(physics)
@@ -437,8 +440,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
 
     def get_state(self) -> dict[str, Any]:
         """The env's full state: the physics backend's (the hybrid simulator's
-        :class:`~..hybrid.SimulatorState`), the episode's bookkeeping and the random generator,
-        for planning, lookahead and MPC (the MuJoCo backend does not offer it yet).
+        :class:`~..hybrid.SimulatorState`, or MuJoCo's ``mj_getState`` with the MuJoCo backend's
+        bookkeeping), the episode's bookkeeping and the random generator, for planning,
+        lookahead and MPC.
 
         ``set_state`` on this env, or on another made with the same arguments, continues the
         episode bit for bit. ``copy.deepcopy`` and pickling are built on it.

@@ -98,6 +98,13 @@ def main(argv: list[str] | None = None) -> int:
     claims.add_argument("--speed", type=float, default=0.30, choices=PAPER_SPEEDS_MPS)
     claims.add_argument("--steps", type=int, default=30, help="steps each walking trial must take")
     claims.add_argument("--controller", choices=("io", "pd"), default="io")
+    claims.add_argument(
+        "--reference-rate",
+        type=float,
+        default=None,
+        help="Hz: also run every experiment under the sampled controller at this rate "
+        "(SlipperyBiped-v2 uses 1000) and report the claims both ways",
+    )
     claims.add_argument("--output-dir", type=Path, default=Path("results/reproduction"))
     args = parser.parse_args(argv)
 
@@ -107,7 +114,14 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "reproduce":
             if args.steps < 2:
                 parser.error(f"--steps must be at least 2, not {args.steps}")
-            table = reproduce(speed=args.speed, steps=args.steps, controller=args.controller)
+            if args.reference_rate is not None and not args.reference_rate > 0:
+                parser.error(f"--reference-rate must be positive, not {args.reference_rate}")
+            table = reproduce(
+                speed=args.speed,
+                steps=args.steps,
+                controller=args.controller,
+                reference_rate=args.reference_rate,
+            )
             markdown, data = table.save(args.output_dir)
             print(table.markdown())
             print(f"saved {markdown} and {data}")

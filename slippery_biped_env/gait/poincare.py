@@ -25,6 +25,7 @@ from scipy.optimize import brentq
 from slippery_biped_env.control import DEFAULT_PD_GAINS
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import HybridSimulator
+from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import is_step
 
 __all__ = ["NoConsistentStart", "PoincareMap", "StabilityResult", "StepFailed", "analyse_gait"]
@@ -280,12 +281,15 @@ def analyse_gait(
     biped: BipedDynamics | None = None,
     mu: float | None = None,
     pd_gains: tuple[float, float] = DEFAULT_PD_GAINS,
+    sample_clock: SampleClock | None = None,
 ) -> dict[str, object]:
     """Stability of ``gait`` under the IO-linearising and the PD controller, at ``mu``.
 
     Returns the JSON-ready record stored in ``gait.analysis["stability"]``: per controller the
     fixed point, multipliers and step figures, plus the peak friction-cone usage of the collocated
-    orbit (the friction below which a sticky gait must slip).
+    orbit (the friction below which a sticky gait must slip). With ``sample_clock`` the
+    controllers are sampled (as in ``SlipperyBiped-v2``); the clock restarts at every impact,
+    so the map is still a function of the pre-impact state alone.
     """
     biped = biped if biped is not None else BipedDynamics.from_robot(gait.robot)
     mu = gait.design_mu if mu is None else mu
@@ -294,7 +298,9 @@ def analyse_gait(
     }
     record: dict[str, object] = {"mu": mu, "pd_gains": list(pd_gains)}
     for name, controller in controllers.items():
-        simulator = HybridSimulator(biped, controller, friction=mu, tolerance=1e-11)
+        simulator = HybridSimulator(
+            biped, controller, friction=mu, tolerance=1e-11, sample_clock=sample_clock
+        )
         try:
             result = PoincareMap(simulator).analyse(*gait.pre_impact)
         except (StepFailed, np.linalg.LinAlgError) as error:

@@ -8,6 +8,11 @@ experiments in the hybrid simulator with the shipped gaits and the IO-linearisin
 paper's simulation controller), plus a friction sweep, and returns a table that states for each
 claim whether it holds. Our robot parameters differ slightly from the paper's, so the numbers
 differ too; the qualitative claims are what must hold, and the table says so when one does not.
+
+The paper's controller acts in continuous time, and so does the reproduction by default. With
+``reference_rate`` the same experiments run a second time under the sampled-data controller of
+``SlipperyBiped-v2`` (:mod:`slippery_biped_env.hybrid.sampling`), and the table reports every
+claim both ways.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from slippery_biped_env.gait.gait import Gait
 from slippery_biped_env.gait.library import load_gait
 from slippery_biped_env.gait.poincare import PoincareMap
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
+from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import is_step
 from slippery_biped_env.metrics import mcot_plus
 
@@ -171,15 +177,34 @@ class Reproduction:
     settings: dict[str, object]
 
     @property
+    def sampled(self) -> bool:
+        """Whether the claims were also checked under the sampled controller."""
+        return any("sampled" in row for row in self.rows)
+
+    @property
     def all_hold(self) -> bool:
-        return all(row["holds"] in ("yes", "n/a") for row in self.rows)
+        verdicts = [row["holds"] for row in self.rows]
+        verdicts += [row["holds_sampled"] for row in self.rows if "holds_sampled" in row]
+        return all(verdict in ("yes", "n/a") for verdict in verdicts)
 
     def markdown(self) -> str:
-        header = "| claim | paper | simulation | holds |\n|---|---|---|---|\n"
-        body = "".join(
-            f"| {r['claim']} | {r['paper']} | {r['simulation']} | {r['holds']} |\n"
-            for r in self.rows
-        )
+        if self.sampled:
+            rate = self.settings["reference_rate_hz"]
+            header = (
+                f"| claim | paper | continuous | holds | sampled at {rate:g} Hz | holds |\n"
+                "|---|---|---|---|---|---|\n"
+            )
+            body = "".join(
+                f"| {r['claim']} | {r['paper']} | {r['simulation']} | {r['holds']} | "
+                f"{r.get('sampled', '-')} | {r.get('holds_sampled', '-')} |\n"
+                for r in self.rows
+            )
+        else:
+            header = "| claim | paper | simulation | holds |\n|---|---|---|---|\n"
+            body = "".join(
+                f"| {r['claim']} | {r['paper']} | {r['simulation']} | {r['holds']} |\n"
+                for r in self.rows
+            )
         settings = ", ".join(f"{k} = {v}" for k, v in self.settings.items())
         return f"# The paper's claims in simulation\n\n{settings}\n\n{header}{body}"
 
@@ -224,21 +249,69 @@ def reproduce(
     controller: str = "io",
     convergence_steps: int = 100,
     progress: bool = True,
+    reference_rate: float | None = None,
 ) -> Reproduction:
     """Run the experiments and build the claims table (see the module docstring).
 
     Every trial walks ``steps`` steps, except the slippery gait on dry ground, which walks
-    ``max(steps, convergence_steps)`` to see where its new periodic gait settles.
+    ``max(steps, convergence_steps)`` to see where its new periodic gait settles. With
+    ``reference_rate`` (Hz) the experiments run again under the sampled controller, and each
+    row gains its ``sampled`` figure and verdict (``holds_sampled``).
     """
+    settings = _settings(speed, steps, controller)
+    run = (speed, steps, sweep, controller, convergence_steps, progress)
+    rows, walks = _experiments(*run, clock=None)
+    if reference_rate is None:
+        return Reproduction(rows, walks, settings)
+    if not (np.isfinite(reference_rate) and reference_rate > 0):
+        raise ValueError(f"reference_rate must be a positive number of Hz, not {reference_rate}")
+    sampled_rows, sampled_walks = _experiments(*run, clock=SampleClock.from_rate(reference_rate))
+    sampled = {row["claim"]: row for row in sampled_rows}
+    merged = []
+    for row in rows:
+        other = sampled.pop(row["claim"], None)
+        extra = {"sampled": "-", "holds_sampled": "-"}
+        if other is not None:
+            extra = {"sampled": other["simulation"], "holds_sampled": other["holds"]}
+        merged.append({**row, **extra})
+    for claim, other in sampled.items():  # claims only the sampled run reached
+        merged.append(
+            {
+                "claim": claim,
+                "paper": other["paper"],
+                "simulation": "-",
+                "holds": "-",
+                "sampled": other["simulation"],
+                "holds_sampled": other["holds"],
+            }
+        )
+    for trial in sampled_walks:
+        trial.controller = f"{trial.controller}@{reference_rate:g}Hz"
+    settings["reference_rate_hz"] = float(reference_rate)
+    return Reproduction(merged, walks + sampled_walks, settings)
+
+
+def _experiments(
+    speed: float,
+    steps: int,
+    sweep: tuple[float, ...],
+    controller: str,
+    convergence_steps: int,
+    progress: bool,
+    *,
+    clock: SampleClock | None,
+) -> tuple[list[dict[str, str]], list[Walk]]:
+    """The walking trials and the claims rows, under one controller (sampled on ``clock``)."""
     sticky, slippery = load_gait(f"sticky-{speed:.2f}"), load_gait(f"slippery-{speed:.2f}")
     design_mu, dry_mu = slippery.design_mu, 1.0
     biped = BipedDynamics.from_robot(slippery.robot)
-    simulator, feedback = _simulator(biped, slippery, controller)
+    simulator, feedback = _simulator(biped, slippery, controller, clock)
     mass, gravity = biped.tree.total_mass, -biped.tree.gravity[1]
     trials = [(sticky, design_mu), (slippery, design_mu), (slippery, dry_mu)]
     trials += [(gait, mu) for mu in sweep for gait in (sticky, slippery)]
     walks: dict[tuple[str, float], Walk] = {}
-    for gait, mu in tqdm(trials, desc="walking trials", unit="trial", disable=not progress):
+    label = "walking trials" if clock is None else f"walking trials ({clock.rate_hz:g} Hz)"
+    for gait, mu in tqdm(trials, desc=label, unit="trial", disable=not progress):
         if (gait.name, mu) not in walks:
             simulator.controller_parameters = feedback.parameters_for(*gait.controller_gait())
             count = max(steps, convergence_steps) if (gait, mu) == (slippery, dry_mu) else steps
@@ -267,7 +340,7 @@ def reproduce(
             trial.walks_forward(slippery.step_length_m, steps),
         )
     if on_ice.fell or on_dry.fell:
-        return Reproduction(rows, list(walks.values()), _settings(speed, steps, controller))
+        return rows, list(walks.values())
     converged = on_dry.converged_after(1e-3)
     row(
         "on sticky ground it converges to a new periodic gait after (steps)",
@@ -330,7 +403,7 @@ def reproduce(
             _ranges(walking, sweep),
             None,
         )
-    return Reproduction(rows, list(walks.values()), _settings(speed, steps, controller))
+    return rows, list(walks.values())
 
 
 def _ending(trial: Walk) -> str:
@@ -351,7 +424,7 @@ def _settings(speed: float, steps: int, controller: str) -> dict[str, object]:
 
 
 def _simulator(
-    biped: BipedDynamics, gait: Gait, controller: str
+    biped: BipedDynamics, gait: Gait, controller: str, clock: SampleClock | None = None
 ) -> tuple[HybridSimulator, InputOutputLinearizing | OutputPD]:
     feedback = gait.reference_controller(controller)
-    return HybridSimulator(biped, feedback, friction=1.0), feedback
+    return HybridSimulator(biped, feedback, friction=1.0, sample_clock=clock), feedback

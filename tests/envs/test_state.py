@@ -8,7 +8,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 
-from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs import ENV_ID, LATEST_ENV_ID
 
 
 def _rollout(env, actions):
@@ -72,4 +72,19 @@ def test_chattering_touchdowns_are_not_counted_as_steps():
             break
     assert info["steps_walked"] <= 1 + elapsed / MIN_STEP_DURATION_S
     assert info["steps_walked"] <= 1 + abs(info["x_position"] - start_x) / 0.05
+    env.close()
+
+
+def test_mujoco_backend_restores_the_rest_of_an_episode_and_deep_copies():
+    env = gym.make(LATEST_ENV_ID, physics="mujoco", friction=0.3, reset_noise_scale=0.02)
+    env.reset(seed=2)
+    rng = np.random.default_rng(2)
+    _rollout(env, rng.uniform(-0.3, 0.3, (25, 4)))
+    saved = env.unwrapped.get_state()
+    actions = rng.uniform(-0.3, 0.3, (40, 4))
+    twin = copy.deepcopy(env)
+    first = _rollout(env, actions)
+    env.unwrapped.set_state(saved)
+    _same(first, _rollout(env, actions))
+    _same(first, _rollout(twin, actions))
     env.close()

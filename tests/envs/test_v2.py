@@ -104,3 +104,15 @@ def test_a_rate_that_is_no_whole_number_of_mujoco_steps_is_named():
     gym.make(LATEST_ENV_ID, reference_rate=4000.0)  # 0.25 ms: fine on the exact physics
     with pytest.raises(ValueError, match="whole number of the physics timestep"):
         gym.make(LATEST_ENV_ID, physics="mujoco", reference_rate=4000.0)
+
+
+def test_human_rendering_without_a_display_is_a_clear_error(monkeypatch):
+    """Without a display GLFW would abort the interpreter inside the viewer: the env says why
+    first, and names the headless alternative."""
+    from slippery_biped_env.envs.rendering import NoDisplay
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(NoDisplay, match=r"needs a display.*rgb_array.*MUJOCO_GL=egl"):
+        gym.make(LATEST_ENV_ID, render_mode="human")

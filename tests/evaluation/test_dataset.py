@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -45,3 +47,22 @@ def test_dataset_loads_and_replaying_its_actions_reproduces_its_observations(tmp
                 replayed.append(observation)
             np.testing.assert_array_equal(np.array(replayed), episode.observations)
         env.close()
+
+
+def test_a_relative_dataset_folder_works(tmp_path, monkeypatch):
+    """``eval.py --save-dataset`` with a relative ``--out`` (the default ``runs/...`` is one):
+    Minari must not join the relative path a second time."""
+    import minari
+
+    monkeypatch.chdir(tmp_path)
+    identifier = save_reference_dataset(
+        Path("runs/eval/datasets"),
+        "reference-slippery",
+        "slippery-0.30",
+        "pd",
+        [1.0],
+        episodes=1,
+        episode_seconds=0.2,
+    )
+    with _minari_root(tmp_path / "runs/eval/datasets"):
+        assert minari.load_dataset(identifier).total_episodes == 1
