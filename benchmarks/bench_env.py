@@ -1,6 +1,7 @@
-"""Simulated seconds per wall-clock second of SlipperyBiped-v0 against Gymnasium's Walker2d-v5.
+"""Simulated seconds per wall-clock second of SlipperyBiped against Gymnasium's Walker2d-v5.
 
-``SlipperyBiped-v0`` runs on each physics backend (the exact hybrid simulator, the default, and
+``SlipperyBiped-v1`` (the reference in continuous time) and ``SlipperyBiped-v2`` (sampled at
+its default rate) run on each physics backend (the exact hybrid simulator, the default, and
 MuJoCo's soft contact, ``physics="mujoco"``), otherwise on its defaults (PD reference inside, the
 slippery gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action;
 Walker2d-v5 with random actions. All run in this process, one after the other, on one core;
@@ -13,6 +14,9 @@ double support (both feet on the ground, the two-contact Coulomb problem solved 
 so double-support stepping is reported beside single support; a third on dry ground
 (``friction=1.0``: single support only, the walking hot path).
 
+A last line gives the compiled floor of v2: the compiled calls a sampled controller cannot do
+without (one reference evaluation and one integration step per sample), timed alone.
+
 Run: ``PYTHONPATH=. python benchmarks/bench_env.py [--seconds 20]``.
 """
 
@@ -24,7 +28,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
+import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.envs import LATEST_ENV_ID, V1_ENV_ID
 
 
 def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tuple[float, int]:
@@ -47,26 +52,50 @@ def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tupl
     return steps * dt / elapsed, episodes
 
 
+def compiled_floor(wall_budget_s: float = 2.0) -> float:
+    """Simulated s per wall s of the compiled calls alone in v2's single support: per sample one
+    reference-torque evaluation and one error-controlled step of the held-input dynamics (the
+    least a sampled controller needs: at least one substep per sample)."""
+    env = gym.make(LATEST_ENV_ID, friction=1.0)
+    env.reset(seed=0)
+    sim = env.unwrapped._backend.simulator
+    stance = sim.stance_leg
+    step = sim._functions[(stance, "stick")].step
+    sim._load_inputs(step, sim._x, sim.sample_clock.period_s)
+    q, qd, mu = sim.q, sim.qd, sim.mu
+    calls, start = 0, time.perf_counter()
+    while time.perf_counter() - start < wall_budget_s:
+        sim._reference(stance, q, qd, mu, "stick", 1.0)
+        step.evaluate()
+        calls += 1
+    elapsed = time.perf_counter() - start
+    env.close()
+    return calls * sim.sample_clock.period_s / elapsed
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=20.0, help="wall time per environment")
     args = parser.parse_args()
-    biped, biped_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True)
-    dry, dry_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True, friction=1.0)
-    ice, ice_episodes = rate("SlipperyBiped-v0", args.seconds, zero_action=True, friction=0.05)
-    mujoco, mujoco_episodes = rate(
-        "SlipperyBiped-v0", args.seconds, zero_action=True, physics="mujoco"
-    )
+    rows = []
+    for env_id in (V1_ENV_ID, LATEST_ENV_ID):
+        for label, kwargs in (
+            ("defaults, zero residual", {}),
+            ("mu = 1.0: single support", {"friction": 1.0}),
+            ("mu = 0.05: double support", {"friction": 0.05}),
+            ("physics='mujoco'", {"physics": "mujoco"}),
+        ):
+            value, episodes = rate(env_id, args.seconds, zero_action=True, **kwargs)
+            rows.append((f"{env_id} ({label})", value, episodes))
     walker, walker_episodes = rate("Walker2d-v5", args.seconds, zero_action=False)
-    rows = [
-        ("SlipperyBiped-v0 (defaults, zero residual)", biped, biped_episodes),
-        ("SlipperyBiped-v0 (mu = 1.0: single support)", dry, dry_episodes),
-        ("SlipperyBiped-v0 (mu = 0.05: double support)", ice, ice_episodes),
-        ("SlipperyBiped-v0 physics='mujoco'", mujoco, mujoco_episodes),
-        ("Walker2d-v5 (random actions)", walker, walker_episodes),
-    ]
+    rows.append(("Walker2d-v5 (random actions)", walker, walker_episodes))
     for name, value, episodes in rows:
-        print(f"{name:46s} {value:7.1f} sim-s/s ({episodes} ep.), {value / walker:.2f}x Walker2d")
+        print(f"{name:52s} {value:7.1f} sim-s/s ({episodes} ep.), {value / walker:.2f}x Walker2d")
+    floor = compiled_floor()
+    print(
+        f"{'compiled floor of ' + LATEST_ENV_ID + ' (reference + one step per sample)':52s} "
+        f"{floor:7.1f} sim-s/s, {floor / walker:.2f}x Walker2d"
+    )
 
 
 if __name__ == "__main__":

@@ -21,6 +21,12 @@ What happens at each event is decided by the pure functions of :mod:`.decisions`
 carries the decisions out and keeps the state. The event log with its Zeno window is
 :mod:`.eventlog`, the substep recording :mod:`.recording`.
 
+Zeno limits taken instead of faults: a foot whose rebound after an impact is slower than
+``rebound_speed`` is held on the ground (the chattering impacts converge to double support), and a
+slide that starts from rest with zero acceleration, and so stops again at the same instant, is
+settled over a microsecond probe in whichever of stick and slip stays consistent (the two coincide
+on the cone boundary: the Filippov solution), instead of repeating at one instant.
+
 Every entry into a domain is checked algebraically first (forces inside the cone, positive normal
 force, a consistent slip direction, a positive Painleve quantity), so a guard that starts at zero or
 already violated is resolved at once instead of being missed. What cannot be resolved ends the
@@ -72,6 +78,9 @@ from slippery_biped_env.hybrid.terrain import FrictionField
 __all__ = ["HybridSimulator", "Observation", "SimulationFault", "SimulatorState", "Trajectory"]
 
 _FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
+#: s, the probe over which a slide that cannot be seen to start is settled (far above the
+#: shortest step, 1e-9 s, far below any time scale of the robot or of a sample).
+_SLIDE_PROBE_S = 1e-6
 _GROUND_TOL = GROUND_TOL  # m and m/s: how far a start may be from the contact it claims
 _AIRBORNE: FootModes = (Domain.FLIGHT, Domain.FLIGHT)
 #: Per domain kind, the guards whose value depends on the input (the cone and the normal
@@ -651,7 +660,58 @@ class HybridSimulator:
         if outcome.located:
             self._record_sample()
         if outcome.guard is not None:
+            if self._unseen_slide(outcome.guard) and self._settle_unseen_slide(end_time):
+                return
             self._handle(outcome.guard)
+
+    def _unseen_slide(self, slot: GuardSlot) -> bool:
+        """A slide entered from rest at this very instant stops again at once: its acceleration
+        is zero to round-off, so no step, however short, sees the foot move."""
+        if slot.guard is not Guard.STOP or self._domain.kind != "slip":
+            return False
+        events = self._log_book.events
+        if (
+            not events
+            or events[-1].time != self._time
+            or events[-1].domain_after is not self._domain
+        ):
+            return False
+        velocity = self.biped.evaluate(self.q, self.qd).feet[self._stance].velocity[0]
+        return abs(float(velocity)) <= _GROUND_TOL
+
+    def _settle_unseen_slide(self, end_time: float) -> bool:
+        """The limit of a slide that cannot be seen to start (:meth:`_unseen_slide`).
+
+        Left alone, the slide stops at once, the foot at rest slides again, and the events
+        accumulate at one instant (``zeno``). At rest with zero slip acceleration the stick
+        solution lies on the cone boundary: sticking and slipping give the same motion there,
+        and the sequence converges to whichever of the two stays consistent as time goes on
+        (the Filippov solution). Both are tried over a probe of ``_SLIDE_PROBE_S``, sticking first
+        (static friction), each kept only if every guard of its domain is positive at the end;
+        the probe, far shorter than any time scale of the robot, becomes the first step of the
+        mode kept. False (neither mode holds over the probe: the fault stands) leaves the state
+        untouched."""
+        probe = min(_SLIDE_PROBE_S, end_time - self._time)
+        if probe <= 0:
+            return False
+        before = self._snapshot()
+        for domain in (Domain.STICK, self._domain):
+            step = self._functions[(self._stance, domain.kind)].step
+            self._load_inputs(step, self._x, probe, domain)
+            step.evaluate()
+            res = step.res
+            if not (np.all(np.isfinite(res.x_next)) and res.error[0] <= 1.0):
+                continue
+            if not (res.guards > 0).all():
+                continue
+            self._x, self._time = res.x_next.copy(), self._time + probe
+            if domain is not self._domain:
+                self._domain = domain
+                self._log(before, edge_name(before.domain, domain, impact=False))
+            self._stepper.guards = res.guards.copy()
+            self._record_sample()
+            return True
+        return False
 
     def _handle(self, slot: GuardSlot) -> None:
         """Take the transition of the guard that reached zero (see the module docstring)."""
@@ -887,7 +947,8 @@ class HybridSimulator:
         if rising:  # it leaves again at once: no contact, no event
             self._refresh_guards()
             guard = GuardSlot(Guard.TOUCHDOWN if foot == 1 else Guard.STANCE_TOUCHDOWN)
-            self._stepper.separating = self._domain_functions().guards.index(guard)
+            index = self._domain_functions().guards.index(guard)
+            self._stepper.separating = self._stepper.separating | {index}
         elif self._domain is Domain.FLIGHT:  # resting on the ground and pressing: single support
             self._relabel(landing_leg)
             self._domain = Domain.STICK  # (on the ground now; it may slide)
@@ -1141,7 +1202,7 @@ class HybridSimulator:
             modes_before=before.modes,
             modes_after=self.foot_modes,
         )
-        self._stepper.separating = None  # guards are re-read after every event
+        self._stepper.separating = frozenset()  # guards are re-read after every event
         zeno = self._log_book.append(event)
         if zeno is not None:
             self._set_fault("zeno", zeno[0], zeno[1])

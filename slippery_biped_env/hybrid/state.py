@@ -66,7 +66,7 @@ class SimulatorState:
     events: tuple[Event, ...]
     recent_events: tuple[tuple[float, str], ...]
     fault: Fault | None
-    separating: int | None
+    separating: frozenset[int]
     stalled: int
     last_handled_time: float
     is_reset: bool

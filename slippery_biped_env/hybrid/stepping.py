@@ -27,10 +27,13 @@ from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.hybrid.guards import GuardSlot
 from slippery_biped_env.hybrid.integrator import DomainFunctions
 
-__all__ = ["MAX_STALLS", "EventStepper", "InputLoader", "StepOutcome"]
+__all__ = ["MAX_STALLS", "SEPARATING_TOLERANCE_M", "EventStepper", "InputLoader", "StepOutcome"]
 
 #: Guards handled at the same instant without leaving it: more is a ``stalled`` fault.
 MAX_STALLS = 20
+#: m: how far below the ground a foot known to rise may be seen (round-off of its height) before
+#: it counts as going down after all, and is decided as a touchdown.
+SEPARATING_TOLERANCE_M = 1e-12
 _NO_HITS = np.zeros(0, dtype=np.intp)
 
 #: Fills a compiled function's inputs for the current domain: (function, state, step length h),
@@ -88,16 +91,17 @@ class EventStepper:
         self.step_length = self.max_substep
         #: The current domain's guard values at the current state.
         self.guards = np.ones(0)
-        #: Index of a touchdown guard whose foot is known to rise from ground level although it
-        #: is not yet seen above it (round-off): it may stay non-positive until it turns positive.
-        self.separating: int | None = None
+        #: Indices of the touchdown guards whose feet are known to rise from ground level
+        #: although not yet seen above it (round-off): each may stay non-positive until it turns
+        #: positive. Both feet can (a lift-off at the instant of an impact leaves both there).
+        self.separating: frozenset[int] = frozenset()
         #: Events located at one instant in a row, and that instant.
         self.stalls, self.last_event_time = 0, math.nan
 
     def restart(self) -> None:
         """Forget the last run (a run must not depend on the step length of the one before)."""
         self.step_length = self.max_substep
-        self.separating = None
+        self.separating = frozenset()
         self.stalls, self.last_event_time = 0, math.nan
 
     def advance(
@@ -138,9 +142,12 @@ class EventStepper:
                 hits = _NO_HITS
             checked = n_sub if hits.size == 0 else int(hits[0]) + 1
             lifting = functions.entry_strict | (self.guards > 0) | (guards[:, 0] > 0)
-            if self.separating is not None:  # a foot known to rise, below round-off so far
-                lifting[self.separating] = True
-            if not lifting.all() and (hits.size == 0 or hits[0] > 0):
+            for index in self.separating:  # a foot known to rise, below round-off so far
+                if (guards[index] >= -SEPARATING_TOLERANCE_M).all():  # (lower: it went down)
+                    lifting[index] = True
+            # (A single step is all first step: a guard crossing in it may lie after the foot's
+            # return, so the foot is looked at first, with shorter steps.)
+            if not lifting.all() and (hits.size == 0 or hits[0] > 0 or n_sub == 1):
                 # A foot that entered at ground level (just lifted off) is back at or below it
                 # after one step: it returns within that step. Shorten the step until the foot
                 # is seen above the ground, so that its next landing is located like any other.
@@ -185,8 +192,8 @@ class EventStepper:
             self.max_substep,
             max(self.step_length, h * growth) if limited_by_end else h * growth,
         )
-        if self.separating is not None and guards[self.separating, checked - 1] > 0:
-            self.separating = None  # the rising foot is seen above the ground
+        if self.separating:  # the rising feet seen above the ground are ordinary again
+            self.separating = frozenset(i for i in self.separating if guards[i, checked - 1] <= 0)
         if hits.size == 0:
             self.guards = guards[:, -1].copy()
             return StepOutcome(states[:, -1].copy(), time + n_sub * h, time, h, states)

@@ -139,3 +139,36 @@ def test_sampled_state_restores_bit_for_bit(amber, slippery):
 def test_a_bad_sample_period_is_named(period):
     with pytest.raises(ValueError, match="sample period"):
         SampleClock(period)  # type: ignore[arg-type]
+
+
+def _slide_on_the_cone_boundary():
+    """slippery-0.30 under sampled PD at mu = 0.2 (seed 0): at t = 6.3267 s a sample leaves the
+    stance foot at rest with its stick forces on the cone boundary to round-off, so the slide
+    it starts has zero acceleration and cannot be seen within the shortest step."""
+    env = gym.make("SlipperyBiped-v2", gait="slippery-0.30", reference_controller="pd")
+    env.reset(seed=0, options={"friction": 0.2})
+    for _ in range(632):
+        assert not env.step(np.zeros(4))[2]
+    return env
+
+
+def test_a_slide_that_cannot_be_seen_to_start_is_settled_not_a_zeno_fault(monkeypatch):
+    """Left alone, the slide stops at once and starts again at one instant, and the events
+    accumulate (``zeno``). The limit is taken instead: the foot slides on (the mode that holds
+    over the probe), is seen to move, and stops half a millisecond later like any slide."""
+    import slippery_biped_env.hybrid.simulator as simulator_module
+
+    env = _slide_on_the_cone_boundary()
+    _, _, terminated, _, info = env.step(np.zeros(4))
+    assert not terminated
+    edges = [(round(e["time"], 6), e["edge"]) for e in info["events"]]
+    assert (6.32667, "0->s") in edges
+    stop = next(t for t, edge in edges if edge == "s->0" and t > 6.32667)
+    assert 1e-5 < stop - 6.32667 < 1e-3  # a real slide, seen and located
+    env.close()
+
+    monkeypatch.setattr(simulator_module, "_SLIDE_PROBE_S", 0.0)  # no limit taken: the fault
+    env = _slide_on_the_cone_boundary()
+    _, _, terminated, _, info = env.step(np.zeros(4))
+    assert terminated and info["termination_reason"] == "zeno"
+    env.close()
