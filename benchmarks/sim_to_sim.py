@@ -20,6 +20,7 @@ import numpy as np
 
 import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
 from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.gait.poincare import NoConsistentStart
 
 FRICTIONS = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)
 GAITS = ("sticky-0.30", "slippery-0.30")
@@ -39,7 +40,7 @@ def episode(physics: str, gait: str, mu: float, controller: str, seconds: float)
     )
     try:
         _, info = env.reset(seed=0)
-    except RuntimeError:  # the gait's start has no consistent impact on this ground
+    except NoConsistentStart:  # the gait's start has no consistent impact on this ground
         return {
             "steps": 0,
             "slip_mm": math.nan,

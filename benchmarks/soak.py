@@ -77,6 +77,8 @@ class Report:
     max_energy_error_at: dict[str, Any] = field(default_factory=dict)
     #: Every painleve ending: mu, the Painleve quantity of its evidence, and whether it proves it.
     painleve: list[dict[str, Any]] = field(default_factory=list)
+    #: Every other fault ending: its reason, settings and detail.
+    other_faults: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0
     interrupted: bool = False
 
@@ -109,6 +111,7 @@ class Report:
             "fault_share": self.faults / episodes,
             "fault_share_without_proven_painleve": (self.faults - self.proven_painleve) / episodes,
             "painleve_endings": self.painleve,
+            "other_fault_endings": self.other_faults,
             "max_energy_error_j": self.max_energy_error_j,
             "max_energy_error_relative": self.max_energy_error_relative,
             "max_energy_error_at": self.max_energy_error_at,
@@ -210,6 +213,12 @@ class Soak:
                     report.terminations[reason] += 1
                     if reason == "painleve":
                         report.painleve.append(_painleve_ending(env, config))
+                    elif reason in FAULT_REASONS:
+                        fault = getattr(env.unwrapped._backend, "simulator", None)
+                        detail = None if fault is None or fault.fault is None else fault.fault
+                        report.other_faults.append(
+                            {**config, "reason": reason, "step": step, "detail": str(detail)[:400]}
+                        )
                     if reason not in NAMED_REASONS:
                         report.unnamed_terminations[str(reason)] += 1
                     return

@@ -32,6 +32,7 @@ from evaluation.results import TIME_LIMIT, EpisodeResult
 from evaluation.sweep import EpisodeSpec
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.gait.poincare import NoConsistentStart
 from slippery_biped_env.metrics import mcot_plus, walks
 
 __all__ = [
@@ -155,7 +156,7 @@ def run_episode(
     walked_steps = 0
     try:
         observation, info = env.reset(seed=spec.seed, options={"friction": spec.mu})
-    except RuntimeError:  # the env found no start consistent with this friction
+    except NoConsistentStart:  # the env found no start consistent with this friction
         return row(NO_CONSISTENT_START, 0, 0.0, math.nan, math.nan)
     if info["mu"] != spec.mu and not dict(spec.env_kwargs).get("friction_patches"):
         raise RuntimeError(f"{spec.env_id} did not take the episode's friction {spec.mu}")

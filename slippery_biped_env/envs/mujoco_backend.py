@@ -36,9 +36,10 @@ stick dynamics, or its slip dynamics while the stance foot slides, or its flight
 it is in the air; the held residual is added and the sum saturated at +-40 N m. Continuous
 control (no sample clock) evaluates it at every ``mj_step``, the residual held in stance order.
 Under a :class:`~slippery_biped_env.hybrid.sampling.SampleClock` (the env's ``reference_rate``)
-it is evaluated at the clock's samples only, from the start of each control period and at every
+it is evaluated at the clock's samples only, every sample period from the start and from every
 step's touchdown as in the hybrid simulator, and ``data.ctrl`` holds each motor's torque, residual
-included, in between: the two backends then run the same sampled controller.
+included, in between (a new action takes effect at once): the two backends then run the same
+sampled controller.
 
 Hovering: MuJoCo's convex contact model couples the normal and tangential velocities of a
 sliding contact (its friction cone is imposed on velocities, as in Anitescu's relaxation), so a
@@ -220,7 +221,10 @@ class MujocoBackend:
             per_motor = np.empty_like(held)
             per_motor[self.biped.labellings[self.stance_leg].actuator_order] = held
             held = per_motor
-        self._since_sample: int | None = None  # every control period starts with a sample
+            # The new action takes effect at once, on the reference sample being held; the
+            # clock runs on across control periods, as in the hybrid simulator.
+            limits = self._limits
+            self.data.ctrl[:] = np.clip(self._reference_raw + held, limits[:, 0], limits[:, 1])
         report = StepReport(impact_loss=math.nan)
         before = dict(self._totals)
         for _ in range(max(1, round(duration_s * self._substeps_per_s))):
@@ -252,6 +256,7 @@ class MujocoBackend:
             "torque": self._torque.copy(),
             "reference_torque": self._reference_torque.copy(),
             "reference_motor": self._reference_motor.copy(),
+            "reference_raw": self._reference_raw.copy(),
             "since_sample": self._since_sample,
             "totals": dict(self._totals),
             "field": self._field,
@@ -273,7 +278,8 @@ class MujocoBackend:
         self._torque = state["torque"].copy()
         self._reference_torque = state["reference_torque"].copy()
         self._reference_motor = state["reference_motor"].copy()
-        self._since_sample = state["since_sample"]
+        self._reference_raw = state["reference_raw"].copy()
+        self._since_sample: int | None = state["since_sample"]
         self._totals = dict(state["totals"])
         self.set_ground(state["field"])
 
@@ -309,7 +315,8 @@ class MujocoBackend:
         self._torque = np.zeros(len(self._limits))
         self._reference_torque = np.zeros(len(self._limits))
         self._reference_motor = np.zeros(len(self._limits))  # the last sample, per motor
-        self._since_sample = None  # mj_steps since the last sample
+        self._reference_raw = np.zeros(len(self._limits))  # ... before saturation
+        self._since_sample = None  # mj_steps since the last sample (None: at the start)
         self._totals = dict.fromkeys(_TOTALS, 0.0)
         self._read_contacts(report=None)
 
@@ -343,6 +350,7 @@ class MujocoBackend:
             reference = self._reference(leg, data.qpos, data.qvel, mu, mode, sigma)
             limits = self._limits[order]
             self._reference_motor[order] = np.clip(reference, limits[:, 0], limits[:, 1])
+            self._reference_raw[order] = reference
             stance_held = held if clock is None else held[order]
             data.ctrl[order] = np.clip(reference + stance_held, limits[:, 0], limits[:, 1])
             since = 0

@@ -20,7 +20,7 @@ from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer, require_display
 from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
-from slippery_biped_env.gait.poincare import StepFailed
+from slippery_biped_env.gait.poincare import NoConsistentStart, StepFailed
 from slippery_biped_env.hybrid import FrictionField, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.sampling import SampleClock
@@ -154,6 +154,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     by ``reset_noise_scale`` (rad, rad/s) on the Poincare section, on a random stance leg; the
     impact is then applied under the episode's friction (a sticking impact on dry ground, a
     slipping one on lubricated ground), so every start is consistent with its own mu.
+    If no draw of the start noise (20 tries) gives a touchdown consistent with mu, ``reset``
+    raises :class:`~slippery_biped_env.gait.poincare.NoConsistentStart` naming the seed and mu.
     ``reset(options={"friction": mu})`` sets this episode's friction instead of drawing it (the
     patches stay): the same episode as ``gym.make(..., friction=mu)`` with the same seed, without
     building another env.
@@ -197,7 +199,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``residual_scale`` | ``10.0`` | N m per unit action in residual mode |
     | ``reference_controller`` | ``"pd"`` | ``"pd"`` (the robot's) or ``"io"`` (IO-linearising) |
     | ``pd_gains`` | ``(600.0, 40.0)`` | Kp in [0, 1e6] N m/rad, Kd in [0, 1e4] N m s/rad |
-    | ``io_epsilon`` | ``20.0`` | 1/s, convergence rate of the IO reference |
+    | ``io_epsilon`` | ``None`` | 1/s, convergence rate of the IO reference; ``None``: the gait's
+    own (the one it was optimised with: 20 for every shipped gait) |
     | ``control_period`` | ``0.01`` | s per env step |
     | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
     | ``observe_friction`` | ``False`` | append mu to the observation |
@@ -225,10 +228,39 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
       The rate was chosen by measurement (``benchmarks/reference_rate.py``): the lowest rate at
       which speed, MCOT+ and slip per step change by less than 2 %, and the lowest walkable grid
       mu not at all, against the next allowed rate at least 4x higher, for sticky-0.30 and
-      slippery-0.30 under PD and IO. RATE_TABLE
+      slippery-0.30 under PD and IO (zero residual; metrics: 3 seeds, 20 s, at mu = 1 and at
+      0.15-0.3 where both rates walk; lowest walkable mu: 10 seeds per grid mu, 10 s). Largest
+      change of speed, MCOT+ or slip per step over the four gait/controller pairs:
+
+      | rate (Hz) | against | dry ground (mu = 1) | mu = 0.15-0.3 |
+      |---|---|---|---|
+      | 100 | 400 | 9.1 % (sticky, IO, MCOT+) | 45 % (slippery, PD, slip at 0.2) |
+      | 200 | 1000 | 6.0 % (sticky, IO, MCOT+) | 9.2 % (slippery, IO, slip at 0.15) |
+      | 400 | 2000 | 3.6 % (sticky, IO, MCOT+) | 7.7 % (slippery, PD, slip at 0.2) |
+      | 500 | 2000 | 2.9 % (sticky, IO, MCOT+) | 3.0 % (slippery, IO, slip at 0.15) |
+      | **1000** | 4000 | **1.3 %** (sticky, IO, MCOT+) | 2.5 % (slippery, IO, slip at 0.15) |
+      | 2000 | continuous | 0.6 % | 7.6 % (sticky, IO, speed at 0.3) |
+
+      1000 Hz is the lowest rate within 2 % on dry ground and for every PD cell, and for speed
+      and MCOT+ everywhere. Two cells miss at every rate MuJoCo allows (its 0.5 ms step caps
+      the rate at 2000 Hz): slip per step of the slippery gait under IO at mu = 0.15 (2.5 %
+      against 4 kHz; 2000 Hz is still 2.3 % from the continuous law), and the sticky gait under
+      IO at mu = 0.3, which slips at the edge of walking, at about half its nominal speed, so
+      that its speed and its walking verdict move with any change (2000 Hz: 7.6 % from the
+      continuous law). A faster default would cost its rate without meeting either. The lowest
+      walkable grid mu is the same at 1000 and 4000 Hz for all four pairs: 0.3 for sticky-0.30
+      under PD and IO, 0.12 for slippery-0.30 under PD and IO (IO walks 9 of 10 at 0.1 at both
+      rates), with no fault in the 400 episodes of the 1000 Hz grid. The
+      sampled law converges to the continuous one at first order in the period (half the error
+      per doubling): on dry ground 1000 Hz is within 0.3-1.3 % of the continuous law's speed.
       Since 0.4, in every version (simulator corrections): a ``painleve`` fault carries its
-      Painleve quantities and a ``zeno`` fault its event times as evidence; results change only
-      where they used to end in a fault.
+      Painleve quantities and a ``zeno`` fault its event times as evidence; a slide that starts
+      from rest with zero acceleration is settled (the Filippov limit) where it used to end in
+      ``zeno``; a foot known to rise from the ground that goes down after all is a touchdown
+      (it could pass through the ground unseen: a v0/v1 result changes where that happened),
+      and both feet may be rising at once (it was a ``substep_budget`` fault); a foot that slides
+      onto a patch boundary counts as past it when the contact modes are decided again (the
+      crossing repeated at one instant, a ``zeno`` of ``patch`` events).
     - v1: the reward tracks the gait's nominal speed (``reward_speed_tracking``, weight 1)
       instead of paying for progress (weight 0), so walking faster than the gait no longer pays;
       the dynamics, observations and the other terms are those of v0.
@@ -252,7 +284,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         residual_scale: float = 10.0,
         reference_controller: str = "pd",
         pd_gains: tuple[float, float] = DEFAULT_PD_GAINS,
-        io_epsilon: float = 20.0,
+        io_epsilon: float | None = None,
         control_period: float = 0.01,
         reset_noise_scale: float = 0.005,
         observe_friction: bool = False,
@@ -279,7 +311,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         arguments.choice("physics", physics, tuple(BACKENDS))
         residual_scale = arguments.positive_number("residual_scale", residual_scale)
         control_period = arguments.positive_number("control_period", control_period)
-        io_epsilon = arguments.positive_number("io_epsilon", io_epsilon)
+        if io_epsilon is not None:
+            io_epsilon = arguments.positive_number("io_epsilon", io_epsilon)
         pd_gains = arguments.pd_gains(pd_gains)
         reset_noise_scale = arguments.finite_number("reset_noise_scale", reset_noise_scale)
         if not reset_noise_scale >= 0:
@@ -326,7 +359,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             )
         #: The reference controller's name ("pd" or "io"), and its gains, as made.
         self.reference_controller = reference_controller
-        self.pd_gains, self.io_epsilon = pd_gains, io_epsilon
+        self.pd_gains = pd_gains
+        self.io_epsilon = self.gait.epsilon if io_epsilon is None else io_epsilon
         self.physics = physics
         #: Hz, the sampled reference controller's rate; None: continuous control.
         self.reference_rate = reference_rate
@@ -387,7 +421,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
                 break
             problem = str(start.termination_detail)
         else:
-            raise RuntimeError(f"no consistent start found at mu = {self._mu}: {problem}")
+            raise NoConsistentStart(
+                f"no consistent start found at mu = {self._mu} (reset seed {seed}) in 20 draws "
+                f"of the start noise: {problem}"
+            )
         features = self._physics.features()
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0

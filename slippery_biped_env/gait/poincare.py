@@ -40,7 +40,9 @@ class StepFailed(RuntimeError):
 
 
 class NoConsistentStart(StepFailed):
-    """A chart point that no pre-impact state has: the swing foot cannot touch the ground."""
+    """No start consistent with the ground: a chart point that no pre-impact state has (the
+    swing foot cannot touch the ground), or an env reset whose draws of the start noise all
+    failed (the message names the seed and mu)."""
 
 
 #: Largest swing-foot height (m) accepted as "on the ground": far above the round-off of the

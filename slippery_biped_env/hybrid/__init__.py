@@ -16,6 +16,7 @@ from slippery_biped_env.hybrid.controller import (
 from slippery_biped_env.hybrid.domains import PAPER_EDGES, Domain, edge_name
 from slippery_biped_env.hybrid.events import FAULT_REASONS, AdvanceResult, Event, Fault
 from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot
+from slippery_biped_env.hybrid.sampling import ReferenceTorque, SampleClock
 from slippery_biped_env.hybrid.simulator import (
     HybridSimulator,
     Observation,
@@ -44,6 +45,8 @@ __all__ = [
     "JointPD",
     "Observation",
     "PassiveController",
+    "ReferenceTorque",
+    "SampleClock",
     "SimulationFault",
     "SimulatorState",
     "Trajectory",

@@ -99,6 +99,13 @@ _FORCED_MODES = {
 }
 
 
+def _sign(tangential_velocity: float) -> int:
+    """The slip direction of a foot's tangential velocity (0 at rest)."""
+    if abs(tangential_velocity) <= _GROUND_TOL:
+        return 0
+    return 1 if tangential_velocity > 0 else -1
+
+
 class _Halt(Exception):
     """Unwinds a transition in progress once a fault is set (caught at the public entry points)."""
 
@@ -753,7 +760,7 @@ class HybridSimulator:
         previous = (self._domain, self._mu, self._boundary)
         self._domain = domain
         if domain.kind == "slip":
-            foot_x = self._foot_x()
+            foot_x = self.friction.just_ahead(self._foot_x(), domain.slip_direction)
             self._mu = self.friction.mu_at(foot_x)
             self._set_boundary_ahead(foot_x)
             observation = self._observe(domain, self._held)
@@ -825,7 +832,10 @@ class HybridSimulator:
         self._project_to_contacts(terms, on_ground, stopped)
         feet = [self.biped.evaluate(self.q, self.qd).feet[leg] for leg in legs]
         velocity = tuple(float(foot.velocity[0]) for foot in feet)
-        mu = tuple(float(self.friction.mu_at(foot.position[0])) for foot in feet)
+        mu = tuple(
+            float(self.friction.mu_at(self.friction.just_ahead(foot.position[0], _sign(v))))
+            for foot, v in zip(feet, velocity, strict=True)
+        )
         self._mu_feet[:] = mu
         self._check_finite(
             self._observe(Domain.STICK if on_ground[0] else Domain.FLIGHT, self._held)
@@ -863,6 +873,7 @@ class HybridSimulator:
             self._boundaries[foot] = _FAR
             if mode.kind == "slip":
                 x = float(self.foot_position((self._stance, self.swing_leg)[foot])[0])
+                x = self.friction.just_ahead(x, mode.slip_direction)
                 boundary = self.friction.next_boundary(x, mode.slip_direction)
                 self._boundaries[foot] = float(np.clip(boundary, -_FAR, _FAR))
         before = (state_before.domain, state_before.modes)
@@ -976,7 +987,11 @@ class HybridSimulator:
         if isinstance(outcome, Verdict):
             if not np.all(np.isfinite(qd)):
                 self._set_fault("non_finite", f"the impact of the {landing_leg} foot is not finite")
-            self._set_fault(outcome.reason, f"impact of the {landing_leg} foot: {outcome.detail}")
+            self._set_fault(
+                outcome.reason,
+                f"impact of the {landing_leg} foot: {outcome.detail}",
+                mu_by_leg={landing_leg: mu_landing, other_leg: mu_other},
+            )
         self._x[self._n : 2 * self._n] = outcome.qd_plus
         self._impact_loss += state_before.kinetic_energy - self.energy()[0]
         self._impacts += 1
@@ -1208,32 +1223,39 @@ class HybridSimulator:
             self._set_fault("zeno", zeno[0], zeno[1])
 
     def _set_fault(
-        self, reason: str, detail: str, evidence: dict[str, Any] | None = None
+        self,
+        reason: str,
+        detail: str,
+        evidence: dict[str, Any] | None = None,
+        *,
+        mu_by_leg: dict[str, float] | None = None,
     ) -> NoReturn:
         """End the simulation, logged as the event ``fault:<reason>``; stops the transition in
         progress (no later step of it may change the state or log more events). A ``painleve``
-        fault carries the Painleve quantities of the configuration as its evidence."""
+        fault carries the Painleve quantities of the configuration as its evidence, under the
+        friction the decision used (``mu_by_leg``; default: each foot's current mu)."""
         if self._fault is None:
             state = self._snapshot()
             if reason == "painleve" and evidence is None:
-                evidence = self._painleve_evidence()
+                evidence = self._painleve_evidence(mu_by_leg)
                 if evidence:
                     detail += f"; evidence: {describe_painleve(evidence)}"
             self._fault = Fault(reason, self._time, detail, evidence or {})
             self._log(state, f"fault:{reason}")
         raise _Halt
 
-    def _painleve_evidence(self) -> dict[str, Any]:
-        """:func:`.contact.painleve_evidence` of the feet at ground level (stance foot first)."""
+    def _painleve_evidence(self, mu_by_leg: dict[str, float] | None = None) -> dict[str, Any]:
+        """:func:`.contact.painleve_evidence` of the feet at ground level (stance foot first),
+        each under the mu the simulator holds for it (a foot just across a patch boundary has
+        the mu beyond it, which its position alone, on the boundary, would not tell)."""
         terms = self.biped.evaluate(self.q, self.qd)
-        grounded = [
-            leg
-            for leg in (self._stance, self.swing_leg)
-            if abs(terms.feet[leg].position[1]) <= _GROUND_TOL
-        ]
+        legs = (self._stance, self.swing_leg)
+        if mu_by_leg is None:
+            mu_by_leg = dict(zip(legs, self._mu_feet.tolist(), strict=True))
+        grounded = [leg for leg in legs if abs(terms.feet[leg].position[1]) <= _GROUND_TOL]
         if not grounded or not np.all(np.isfinite(self._x)):
             return {}
-        mu = [float(self.friction.mu_at(terms.feet[leg].position[0])) for leg in grounded]
+        mu = [float(mu_by_leg[leg]) for leg in grounded]
         jacobians = [np.asarray(terms.feet[leg].jacobian) for leg in grounded]
         return painleve_evidence(terms.mass_matrix, jacobians, mu)
 

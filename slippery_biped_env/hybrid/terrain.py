@@ -51,10 +51,19 @@ class FrictionField:
                 return mu
         return self.default_mu
 
+    @staticmethod
+    def just_ahead(x: float, direction: int) -> float:
+        """Where a foot at x sliding in ``direction`` counts as being (a nanometre on): a foot that
+        has reached a boundary to round-off has crossed it, so it meets the friction beyond and
+        the next boundary ahead, never the one it is on again."""
+        if direction == 0:
+            return x
+        step = max(1e-9, 1e-12 * abs(x))
+        return x + step if direction > 0 else x - step
+
     def mu_beyond(self, boundary: float, direction: int) -> float:
         """Friction just past ``boundary`` for a foot moving in ``direction``."""
-        step = max(1e-9, 1e-12 * abs(boundary))
-        return self.mu_at(boundary + step if direction > 0 else boundary - step)
+        return self.mu_at(self.just_ahead(boundary, direction))
 
     def next_boundary(self, x: float, direction: int) -> float:
         """The nearest patch boundary strictly ahead of x in ``direction`` (+-inf if none)."""

@@ -116,3 +116,22 @@ def test_human_rendering_without_a_display_is_a_clear_error(monkeypatch):
     monkeypatch.setattr("sys.platform", "linux")
     with pytest.raises(NoDisplay, match=r"needs a display.*rgb_array.*MUJOCO_GL=egl"):
         gym.make(LATEST_ENV_ID, render_mode="human")
+
+
+def test_reset_without_a_consistent_start_raises_a_named_error_with_its_seed(monkeypatch):
+    from slippery_biped_env.gait.poincare import NoConsistentStart
+
+    made = gym.make(LATEST_ENV_ID, friction=0.5).unwrapped
+
+    def no_touchdown():
+        raise ValueError("the swing foot cannot reach the ground")
+
+    monkeypatch.setattr(made, "_start_state", no_touchdown)
+    with pytest.raises(NoConsistentStart, match=r"mu = 0\.5 \(reset seed 11\).*cannot reach"):
+        made.reset(seed=11)
+
+
+def test_the_io_gain_is_the_gaits_own_unless_given():
+    made = gym.make(LATEST_ENV_ID, reference_controller="io").unwrapped
+    assert made.io_epsilon == made.gait.epsilon
+    assert gym.make(LATEST_ENV_ID, io_epsilon=12.5).unwrapped.io_epsilon == 12.5

@@ -298,3 +298,18 @@ def test_an_advance_that_cannot_finish_within_its_budget_is_a_named_fault(amber)
     sim.advance(0.01)
     assert sim.fault is not None and sim.fault.reason == "substep_budget"
     assert sim.fault.reason in FAULT_REASONS
+
+
+@pytest.mark.parametrize("round_off", [-1e-16, 0.0, 1e-16])
+def test_a_foot_sliding_onto_a_patch_boundary_counts_as_past_it(round_off):
+    """A foot that has reached a boundary to round-off, on either side, has crossed it: it meets
+    the friction beyond and the next boundary ahead, so the crossing cannot fire again at the same
+    instant (it did, as a zeno of 'patch' events, when a contact decision re-read the boundary)."""
+    field = FrictionField(1.0, ((0.5, 1.5, 0.05),))
+    at = 0.5 + round_off
+    assert field.mu_at(field.just_ahead(at, +1)) == 0.05
+    assert field.next_boundary(field.just_ahead(at, +1), +1) == 1.5
+    back = 1.5 + round_off
+    assert field.mu_at(field.just_ahead(back, -1)) == 0.05
+    assert field.next_boundary(field.just_ahead(back, -1), -1) == 0.5
+    assert field.just_ahead(at, 0) == at  # a foot at rest is where it is
