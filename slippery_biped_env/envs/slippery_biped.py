@@ -264,7 +264,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
       (it could pass through the ground unseen: a v0/v1 result changes where that happened),
       and both feet may be rising at once (it was a ``substep_budget`` fault); a foot that slides
       onto a patch boundary counts as past it when the contact modes are decided again (the
-      crossing repeated at one instant, a ``zeno`` of ``patch`` events).
+      crossing repeated at one instant, a ``zeno`` of ``patch`` events); a resting foot exactly
+      on the cone boundary with zero slip acceleration, where neither mode holds strictly, takes
+      the one that stays consistent (it was ``contact_inconsistent``).
     - v1: the reward tracks the gait's nominal speed (``reward_speed_tracking``, weight 1)
       instead of paying for progress (weight 0), so walking faster than the gait no longer pays;
       the dynamics, observations and the other terms are those of v0.

@@ -106,6 +106,11 @@ def candidate_modes(
     return [(first, second) for first, second in itertools.product(*per_foot)]
 
 
+#: On the cone boundary (relative to mu lambda_z) and at zero slip acceleration (m/s^2) to within
+#: these, sticking and slipping from rest are the same motion (see :func:`choose_contact_modes`).
+_BOUNDARY_CONE, _BOUNDARY_ACCELERATION = 1e-9, 1e-9
+
+
 def _foot_consistent(
     mode: Domain,
     grounded: bool,
@@ -113,13 +118,19 @@ def _foot_consistent(
     mu: float,
     force: np.ndarray,
     acceleration: np.ndarray,
+    *,
+    on_boundary: bool = False,
 ) -> bool:
     if mode is Domain.FLIGHT:
         return not grounded or acceleration[1] > 0
     force_x, force_z = force
     if mode is Domain.STICK:  # a resting foot sticks only strictly inside the cone
+        if on_boundary:
+            return force_z > 0 and abs(force_x) <= mu * force_z * (1 + _BOUNDARY_CONE)
         return force_z > 0 and abs(force_x) < mu * force_z
     sigma = mode.slip_direction
+    if on_boundary:
+        return force_z > 0 and (not at_rest or sigma * acceleration[0] >= -_BOUNDARY_ACCELERATION)
     return force_z > 0 and (not at_rest or sigma * acceleration[0] > 0)
 
 
@@ -142,6 +153,29 @@ def choose_contact_modes(
     dependent constraints stood in the way, else ``contact_inconsistent`` (no consistent mode) or
     ``contact_ambiguous`` (several).
     """
+    decision = _choose(solve, on_ground, tangential_velocity, mu, forced, on_boundary=False)
+    if isinstance(decision, Verdict) and decision.reason == "contact_inconsistent":
+        # No mode holds strictly: a resting foot may be on the cone boundary with zero slip
+        # acceleration, where the strict tests of stick (inside the cone) and of slip (moving
+        # off) both fail although the two modes are the same motion. Decided again with the
+        # boundary included (sticking first, as static friction); the stepper then sees which
+        # way the foot goes, and a slide that cannot be seen to start is settled by the
+        # simulator (the Filippov limit).
+        again = _choose(solve, on_ground, tangential_velocity, mu, forced, on_boundary=True)
+        if not isinstance(again, Verdict):
+            return again
+    return decision
+
+
+def _choose(
+    solve: Callable[[tuple[Domain, Domain]], ContactOutcome],
+    on_ground: tuple[bool, bool],
+    tangential_velocity: tuple[float, float],
+    mu: tuple[float, float],
+    forced: dict[int, Domain] | None,
+    *,
+    on_boundary: bool,
+) -> tuple[Domain, Domain] | Verdict:
     at_rest = tuple(abs(v) <= GROUND_TOL for v in tangential_velocity)
     forced = forced or {}
     free = [i for i in range(2) if i not in forced and on_ground[i]]
@@ -162,7 +196,14 @@ def choose_contact_modes(
         if not (np.all(np.isfinite(outcome.forces)) and np.all(np.isfinite(outcome.accelerations))):
             continue
         if not all(
-            _foot_consistent(modes[i], on_ground[i], at_rest[i], mu[i], *_foot(outcome, i))
+            _foot_consistent(
+                modes[i],
+                on_ground[i],
+                at_rest[i],
+                mu[i],
+                *_foot(outcome, i),
+                on_boundary=on_boundary,
+            )
             for i in range(2)
             if i not in forced
         ):
@@ -187,7 +228,8 @@ def choose_contact_modes(
         return Verdict("contact_redundant", _REDUNDANT)
     if not consistent:
         detail = f"no contact mode is consistent (mu = {mu})"
-        if torques and np.ptp(np.array(torques), axis=0).max() > 1e-9:
+        spread = np.ptp(np.array(torques), axis=0) if torques else np.zeros(0)
+        if spread.size and spread.max() > 1e-9:
             detail += (
                 "; the controller's torque differs between the candidate modes (it depends on "
                 "the contact mode it assumes), so they are not one complementarity problem"

@@ -313,3 +313,37 @@ def test_a_foot_sliding_onto_a_patch_boundary_counts_as_past_it(round_off):
     assert field.mu_at(field.just_ahead(back, -1)) == 0.05
     assert field.next_boundary(field.just_ahead(back, -1), -1) == 0.5
     assert field.just_ahead(at, 0) == at  # a foot at rest is where it is
+
+
+def _rod_cone_ratio(angle: float) -> float:
+    """|lambda_x| / lambda_z of a uniform rod pivoting from rest about its end at ``angle`` from
+    horizontal: lambda_x = (3/4) m g sin cos, lambda_z = m g (1 - (3/4) cos^2)."""
+    return 3 * np.sin(angle) * np.cos(angle) / (1 + 3 * np.sin(angle) ** 2)
+
+
+@pytest.mark.parametrize(
+    ("degrees", "sticks"),
+    [(10.0, True), (45.0, False)],
+)
+def test_a_rod_at_rest_exactly_on_the_cone_boundary_takes_the_filippov_solution(
+    rod, degrees, sticks
+):
+    """mu equal to the closed-form force ratio puts the resting tip on the cone boundary with
+    zero slip acceleration: strictly, neither stick (inside the cone) nor slip (moving off)
+    holds, and this was ``contact_inconsistent``. The two are the same motion there, and the
+    limit is the one that stays consistent as the rod falls: at 10 deg the ratio falls with the
+    angle (d ratio / d angle > 0), so the tip sticks; at 45 deg it rises, so the tip slides."""
+    angle = np.radians(degrees)
+    sim = HybridSimulator(rod, friction=_rod_cone_ratio(angle))
+    q, _ = _rod_state(rod, angle)
+    sim.reset(q, np.zeros(3), "tip")
+    assert sim.fault is None
+    sim.advance(0.05)
+    assert sim.fault is None
+    tip_speed = rod.evaluate(sim.q, sim.qd).feet["tip"].velocity[0]
+    if sticks:
+        assert sim.domain is Domain.STICK and abs(tip_speed) < 1e-9
+        force_x, force_z = sim.observe().contact_force
+        assert abs(force_x) < _rod_cone_ratio(angle) * force_z  # inside the cone once moving
+    else:
+        assert sim.domain.kind == "slip" and abs(tip_speed) > 1e-4  # (from zero acceleration)
