@@ -258,13 +258,13 @@ def reproduce(
     ``reference_rate`` (Hz) the experiments run again under the sampled controller, and each
     row gains its ``sampled`` figure and verdict (``holds_sampled``).
     """
+    if reference_rate is not None and not (np.isfinite(reference_rate) and reference_rate > 0):
+        raise ValueError(f"reference_rate must be a positive number of Hz, not {reference_rate}")
     settings = _settings(speed, steps, controller)
     run = (speed, steps, sweep, controller, convergence_steps, progress)
     rows, walks = _experiments(*run, clock=None)
     if reference_rate is None:
         return Reproduction(rows, walks, settings)
-    if not (np.isfinite(reference_rate) and reference_rate > 0):
-        raise ValueError(f"reference_rate must be a positive number of Hz, not {reference_rate}")
     sampled_rows, sampled_walks = _experiments(*run, clock=SampleClock.from_rate(reference_rate))
     sampled = {row["claim"]: row for row in sampled_rows}
     merged = []

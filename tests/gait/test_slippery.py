@@ -73,3 +73,23 @@ def test_reduced_reproduction_sticky_falls_where_slippery_walks():
     assert verdicts["slippery gait walks on slippery ground (mu = 0.1)"] == "yes"
     assert verdicts["slippery gait walks on sticky ground (mu = 1.0)"] == "yes"
     assert "| claim | paper | simulation | holds |" in table.markdown()
+
+
+def test_reduced_reproduction_reports_the_claims_both_ways_under_a_sampled_controller():
+    table = reproduce(
+        steps=8, sweep=(0.1, 1.0), convergence_steps=8, progress=False, reference_rate=1000.0
+    )
+    rows = {row["claim"]: row for row in table.rows}
+    for claim in (
+        "sticky gait on slippery ground (mu = 0.1) fails to walk",
+        "slippery gait walks on slippery ground (mu = 0.1)",
+        "slippery gait walks on sticky ground (mu = 1.0)",
+    ):
+        assert rows[claim]["holds"] == rows[claim]["holds_sampled"] == "yes"
+    # the continuous IO law stops the sticky gait with a physics fault; sampled, it falls
+    assert "fall" in rows["sticky gait on slippery ground (mu = 0.1) fails to walk"]["sampled"]
+    assert table.settings["reference_rate_hz"] == 1000.0
+    assert "| sampled at 1000 Hz | holds |" in table.markdown()
+    assert {walk.controller for walk in table.walks} == {"io", "io@1000Hz"}
+    with pytest.raises(ValueError, match="reference_rate"):
+        reproduce(steps=2, sweep=(), reference_rate=-5.0, progress=False)
