@@ -37,9 +37,12 @@ _EPILOG = """\
 Time, measured on this project's 2-core machine with the references and the three shipped agents
 (855 episodes by default, 126 with --quick), while the machine was shared with other work
 (load 2-4): the default run {default}, --quick {quick}, each with the paper reproduction and
-the figures; less on an idle machine. A surviving 30 s episode costs 0.3-0.7 s of CPU for a
-reference (a fall far less) and about 1.3 s for an agent; each further shipped agent adds 45
-episodes to the default run and 18 to --quick. --video adds about a minute (software
+the figures; less on an idle machine. Those times are of SlipperyBiped-v1's continuous
+references: on v2, the default since 0.4, a reference samples its controller at 1 kHz and costs
+3-5x more (40 % of the default sweep took 19 minutes, the episodes standing in double support on
+ice the slowest). A surviving 30 s episode costs 0.3-0.7 s of CPU for a v1 reference (a fall far
+less) and about 1.3 s for an agent; each further shipped agent adds 45 episodes to the default
+run and 18 to --quick. --video adds about a minute (software
 rendering), --save-dataset about half a minute.
 
 Run folder (--out): sweep.json, results.csv (one row per episode), summary.json, report.md,
