@@ -99,13 +99,6 @@ _FORCED_MODES = {
 }
 
 
-def _sign(tangential_velocity: float) -> int:
-    """The slip direction of a foot's tangential velocity (0 at rest)."""
-    if abs(tangential_velocity) <= _GROUND_TOL:
-        return 0
-    return 1 if tangential_velocity > 0 else -1
-
-
 class _Halt(Exception):
     """Unwinds a transition in progress once a fault is set (caught at the public entry points)."""
 
@@ -649,7 +642,7 @@ class HybridSimulator:
         outcome = self._stepper.advance(
             self._domain_functions(), self._load_inputs, self._x, self._time, end_time
         )
-        if outcome.substeps.shape[1]:
+        if self._recorder.enabled and outcome.substeps.shape[1]:  # (off the hot path)
             self._recorder.steps(
                 outcome.start_time,
                 outcome.step_length,
@@ -833,7 +826,11 @@ class HybridSimulator:
         feet = [self.biped.evaluate(self.q, self.qd).feet[leg] for leg in legs]
         velocity = tuple(float(foot.velocity[0]) for foot in feet)
         mu = tuple(
-            float(self.friction.mu_at(self.friction.just_ahead(foot.position[0], _sign(v))))
+            float(
+                self.friction.mu_at(
+                    self.friction.just_ahead(foot.position[0], self._domain_of(v).slip_direction)
+                )
+            )
             for foot, v in zip(feet, velocity, strict=True)
         )
         self._mu_feet[:] = mu
@@ -1292,6 +1289,8 @@ class HybridSimulator:
         return self._recorder.trajectory()
 
     def _record_sample(self) -> None:
+        if not self._recorder.enabled:
+            return
         self._recorder.sample(
             self._time, self._x, self._stance, self._domain, self._to_motors(self._held)
         )
