@@ -14,21 +14,32 @@ double support (both feet on the ground, the two-contact Coulomb problem solved 
 so double-support stepping is reported beside single support; a third on dry ground
 (``friction=1.0``: single support only, the walking hot path).
 
-A last line gives the compiled floor of v2: the compiled calls a sampled controller cannot do
-without (one reference evaluation and one integration step per sample), timed alone.
+A last line gives the compiled floor of v2: its compiled sample chain alone (one call per control
+period, which takes the period's samples: a reference evaluation and an integration step each),
+timed without the simulator or the env around it.
 
-Run: ``PYTHONPATH=. python benchmarks/bench_env.py [--seconds 20]``.
+Regression guard: ``--check`` measures the single-env ratio of v2 to Walker2d-v5 (dry ground and
+mu = 0.05) as the median of 3 alternating runs (this machine is noisy) and fails (exit status 1)
+when either falls more than 20 % below the figure recorded in
+``benchmarks/results/bench_env_recorded.json``; ``--record`` measures the same way and writes
+that file. Run ``--check`` before merging a change to the physics or the env.
+
+Run: ``PYTHONPATH=. python benchmarks/bench_env.py [--seconds 20] [--check | --record]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import statistics
+import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
-import slippery_biped_env  # noqa: F401  (registers the envs)
+import slippery_biped_env  # (registers the envs)
 from slippery_biped_env.envs import LATEST_ENV_ID, V1_ENV_ID
 
 
@@ -53,30 +64,84 @@ def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tupl
 
 
 def compiled_floor(wall_budget_s: float = 2.0) -> float:
-    """Simulated s per wall s of the compiled calls alone in v2's single support: per sample one
-    reference-torque evaluation and one error-controlled step of the held-input dynamics (the
-    least a sampled controller needs: at least one substep per sample)."""
+    """Simulated s per wall s of v2's compiled sample chain alone on dry ground: one call per
+    control period, every interval of it free of events (the least the sampled env computes)."""
     env = gym.make(LATEST_ENV_ID, friction=1.0)
     env.reset(seed=0)
+    for _ in range(5):  # past the start, into single support
+        env.step(np.zeros(env.action_space.shape))
     sim = env.unwrapped._backend.simulator
-    stance = sim.stance_leg
-    step = sim._functions[(stance, "stick")].step
-    sim._load_inputs(step, sim._x, sim.sample_clock.period_s)
-    q, qd, mu = sim.q, sim.qd, sim.mu
+    chain = sim._chains._chains[(sim.stance_leg, sim.domain.kind)]
     calls, start = 0, time.perf_counter()
     while time.perf_counter() - start < wall_budget_s:
-        sim._reference(stance, q, qd, mu, "stick", 1.0)
-        step.evaluate()
+        chain.evaluate()
         calls += 1
     elapsed = time.perf_counter() - start
+    intervals = int(chain.res.intervals[0])
     env.close()
-    return calls * sim.sample_clock.period_s / elapsed
+    return calls * intervals * sim.sample_clock.period_s / elapsed
+
+
+#: The rows the regression guard measures: (label, keyword arguments of the env).
+GUARD_ROWS = (("mu = 1.0", {"friction": 1.0}), ("mu = 0.05", {"friction": 0.05}))
+RECORDED = Path(__file__).parent / "results" / "bench_env_recorded.json"
+#: A ratio more than this far below the recorded one fails ``--check``.
+ALLOWED_DROP = 0.2
+
+
+def guard_ratios(seconds: float, rounds: int = 3) -> dict[str, float]:
+    """Median over ``rounds`` alternating runs of each guard row's ratio to Walker2d-v5."""
+    ratios: dict[str, list[float]] = {label: [] for label, _ in GUARD_ROWS}
+    for round_index in range(rounds):
+        walker, _ = rate("Walker2d-v5", seconds, zero_action=False)
+        for label, kwargs in GUARD_ROWS:
+            value, _ = rate(LATEST_ENV_ID, seconds, zero_action=True, **kwargs)
+            ratios[label].append(value / walker)
+            print(f"round {round_index + 1}: {LATEST_ENV_ID} ({label}) {value / walker:.2f}x")
+    return {label: statistics.median(values) for label, values in ratios.items()}
+
+
+def check(seconds: float) -> int:
+    recorded = json.loads(RECORDED.read_text())
+    measured = guard_ratios(seconds)
+    failed = False
+    for label, ratio in measured.items():
+        floor = (1.0 - ALLOWED_DROP) * recorded["ratios"][label]
+        verdict = "ok" if ratio >= floor else "FAIL"
+        failed |= ratio < floor
+        print(
+            f"{LATEST_ENV_ID} ({label}): {ratio:.2f}x Walker2d, recorded "
+            f"{recorded['ratios'][label]:.2f}x, floor {floor:.2f}x: {verdict}"
+        )
+    return 1 if failed else 0
+
+
+def record(seconds: float) -> None:
+    measured = guard_ratios(seconds)
+    RECORDED.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "env_id": LATEST_ENV_ID,
+        "ratios": measured,
+        "seconds_per_run": seconds,
+        "rounds": 3,
+        "version": slippery_biped_env.__version__,
+    }
+    RECORDED.write_text(json.dumps(payload, indent=2) + "\n")
+    print(f"recorded {measured} in {RECORDED}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=20.0, help="wall time per environment")
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="the regression guard (see above)")
+    mode.add_argument("--record", action="store_true", help="write the guard's recorded figure")
     args = parser.parse_args()
+    if args.check:
+        sys.exit(check(args.seconds))
+    if args.record:
+        record(args.seconds)
+        return
     rows = []
     for env_id in (V1_ENV_ID, LATEST_ENV_ID):
         for label, kwargs in (
@@ -93,7 +158,7 @@ def main() -> None:
         print(f"{name:52s} {value:7.1f} sim-s/s ({episodes} ep.), {value / walker:.2f}x Walker2d")
     floor = compiled_floor()
     print(
-        f"{'compiled floor of ' + LATEST_ENV_ID + ' (reference + one step per sample)':52s} "
+        f"{'compiled floor of ' + LATEST_ENV_ID + ' (its sample chain alone)':52s} "
         f"{floor:7.1f} sim-s/s, {floor / walker:.2f}x Walker2d"
     )
 

@@ -49,7 +49,10 @@ __all__ = [
     "fallback_cache_directory",
 ]
 
-_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno")
+#: No contraction of a*b+c into a fused multiply-add (GCC's default on targets that have one):
+#: compiled rules that the Python loop also evaluates (:mod:`..hybrid.arithmetic`) must round
+#: as Python does.
+_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC", "-fno-math-errno", "-ffp-contract=off")
 _warned: set[str] = set()  # problems already reported in this process
 _warned_lock = threading.Lock()
 
@@ -316,6 +319,15 @@ class CompiledFunction:
     def evaluate(self) -> None:
         """Evaluate on the current contents of ``inputs``, writing into ``outputs``."""
         self._evaluate()
+
+    def evaluate_at(self, *args: np.ndarray | float) -> list[np.ndarray]:
+        """Evaluate at ``args`` and return the bound output arrays themselves (no copies: the
+        next evaluation overwrites them). The inputs are not checked, as in a hot loop whose
+        arrays have the inputs' sizes by construction; :meth:`__call__` checks them."""
+        for target, value in zip(self.inputs, args, strict=True):
+            target[...] = value
+        self._evaluate()
+        return self.outputs
 
     def __call__(self, *args: np.ndarray | float) -> tuple[np.ndarray, ...]:
         if len(args) != len(self.inputs):

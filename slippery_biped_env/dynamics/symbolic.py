@@ -10,8 +10,17 @@ is the one place where D, H, the foot kinematics and the energies are written do
 CasADi ``SX`` expressions in the robot's generalised coordinates (MuJoCo dof order), so the gait
 optimiser can differentiate them and the simulator can fuse them into compiled integrators.
 
-H follows from Lagrange's equations without any hand-derived Christoffel symbols:
-``H = (d(D qd)/dq) qd - dT/dq + dV/dq`` with ``T = qd^T D qd / 2`` and ``V`` the potential energy.
+H follows from Lagrange's equations without any hand-derived Christoffel symbols. With
+``D = sum_i m_i J_i^T J_i + I_i J_ti^T J_ti + diag(armature)`` over the bodies (``J_i`` the Jacobian
+of body i's centre of mass, ``J_ti`` of its pitch angle), the Lagrange form
+``H = (d(D qd)/dq) qd - dT/dq + dV/dq`` (``T = qd^T D qd / 2``, ``V`` the potential energy) equals
+
+    H = sum_i m_i J_i^T (Jdot_i qd - g) + I_i J_ti^T (Jdot_ti qd),
+
+the generalised force of each body's velocity-product acceleration and of gravity (the armature is
+constant and adds none). That form is built here: its expression is a quarter the size of the
+Lagrange form's, and H is most of the right-hand side that the simulator evaluates at every stage
+of every step. A test checks the two against each other, and H against MuJoCo's ``qfrc_bias``.
 """
 
 from __future__ import annotations
@@ -69,6 +78,7 @@ class SymbolicDynamics:
 
         gravity = ca.DM(tree.gravity)
         mass_matrix = ca.SX.zeros(n, n)
+        bias = ca.SX.zeros(n)
         potential = ca.SX(0)
         com_sum = ca.SX.zeros(2)
         for body, origin, angle in zip(tree.bodies, frames.origins, frames.angles, strict=True):
@@ -77,6 +87,11 @@ class SymbolicDynamics:
             jac_angular = ca.jacobian(angle, self.q)
             mass_matrix += body.mass * (jac_linear.T @ jac_linear)
             mass_matrix += body.inertia_yy * (jac_angular.T @ jac_angular)
+            # Jdot qd of the centre of mass and of the angle: d(J qd)/dq qd.
+            com_bias = ca.jacobian(jac_linear @ self.qd, self.q) @ self.qd
+            angle_bias = ca.jacobian(jac_angular @ self.qd, self.q) @ self.qd
+            bias += body.mass * (jac_linear.T @ (com_bias - gravity))
+            bias += body.inertia_yy * (jac_angular.T @ angle_bias)
             potential -= body.mass * ca.dot(gravity, com)
             com_sum += body.mass * com
         armature = np.zeros(n)
@@ -88,11 +103,7 @@ class SymbolicDynamics:
         self.D: ca.SX = mass_matrix
         self.kinetic_energy: ca.SX = 0.5 * ca.dot(self.qd, mass_matrix @ self.qd)
         self.potential_energy: ca.SX = potential
-        self.H: ca.SX = (
-            ca.jacobian(mass_matrix @ self.qd, self.q) @ self.qd
-            - ca.gradient(self.kinetic_energy, self.q)
-            + ca.gradient(potential, self.q)
-        )
+        self.H: ca.SX = bias  # (the Lagrange form, in the module docstring)
         self.B: np.ndarray = np.array(tree.actuation)
         self.total_mass: float = tree.total_mass
         self.com: ca.SX = com_sum / self.total_mass

@@ -109,7 +109,16 @@ class WalkerPhysics:
     def features(self) -> Features:
         backend = self.backend
         function = self._features[backend.stance_leg]
-        hip, hip_velocity, phase, knees, top, energy, q_s, qd_s = function(backend.q, backend.qd)
+        hip, hip_velocity, phase, knees, top, energy, q_s, qd_s = function.evaluate_at(
+            backend.q, backend.qd
+        )
         return Features(
-            hip, hip_velocity, float(phase[0]), knees, float(top[0]), float(energy[0]), q_s, qd_s
+            hip.copy(),
+            hip_velocity.copy(),
+            float(phase[0]),
+            knees.copy(),
+            float(top[0]),
+            float(energy[0]),
+            q_s.copy(),
+            qd_s.copy(),
         )

@@ -84,6 +84,10 @@ class DomainFunctions:
     entries (stance foot, other foot) in each of ``mu``, ``contact`` (1 on the ground, 0 in the
     air: for solving candidate modes), ``stick`` (1 sticking, 0 slipping), ``sigma`` and ``x_b``.
     Every input and output is reachable by name (``function.arg.mu``, ``.res.guards``).
+
+    ``rhs`` and ``core`` are the symbolic pieces the compiled functions are made of (the
+    right-hand side with its guards, and one Dormand-Prince step from ``(x, f(x))``), kept to
+    compose further compiled functions from the same arithmetic (:mod:`.sample_chain`).
     """
 
     stance_leg: str
@@ -91,6 +95,8 @@ class DomainFunctions:
     step: CompiledFunction
     integrate: CompiledFunction
     observe: CompiledFunction
+    rhs: ca.Function
+    core: ca.Function
 
     @property
     def guards(self) -> tuple[GuardSlot, ...]:
@@ -121,6 +127,7 @@ def build_domain_functions(
 
     functions: list[ca.Function] = []
     keys: list[tuple[str, str]] = []
+    pieces: list[tuple[ca.Function, ca.Function]] = []
     for stance_leg in biped.leg_names:
         labelling = biped.labellings[stance_leg]
         for kind, domain in _KIND_DOMAIN.items():
@@ -138,10 +145,19 @@ def build_domain_functions(
                 ),
             ]
             keys.append((stance_leg, kind))
+            pieces.append((rhs, core))
     library = f"{biped.mjmodel_name}_hybrid_{substeps}"
     compiled = CompiledFunction.bundle(functions, library, compile=compile)
     return {
-        key: DomainFunctions(key[0], key[1], *compiled[3 * i : 3 * i + 3])
+        key: DomainFunctions(
+            key[0],
+            key[1],
+            step=compiled[3 * i],
+            integrate=compiled[3 * i + 1],
+            observe=compiled[3 * i + 2],
+            rhs=pieces[i][0],
+            core=pieces[i][1],
+        )
         for i, key in enumerate(keys)
     }
 

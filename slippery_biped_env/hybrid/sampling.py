@@ -39,11 +39,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
+from slippery_biped_env.hybrid.arithmetic import NUMERIC, Arithmetic
 from slippery_biped_env.hybrid.contact import domain_dynamics
 from slippery_biped_env.hybrid.controller import ControlContext, Controller
 from slippery_biped_env.hybrid.domains import Domain
@@ -84,6 +86,21 @@ class SampleClock:
     @property
     def rate_hz(self) -> float:
         return 1.0 / self.period_s
+
+    @property
+    def slack_s(self) -> float:
+        """A sample due this close after a time (s) is taken at that time (round-off of sums)."""
+        return 1e-9 * self.period_s
+
+    def is_due(self, next_sample_s: Any, time_s: Any) -> Any:
+        """Whether the sample due at ``next_sample_s`` is taken at ``time_s``."""
+        return next_sample_s <= time_s + self.slack_s
+
+    def interval_end(self, next_sample_s: Any, end_time_s: Any, ops: Arithmetic = NUMERIC) -> Any:
+        """Where the input held now ends: at the next sample, or at ``end_time_s`` (the end of
+        the caller's interval) if that comes first or within the slack of it."""
+        stop = ops.minimum(next_sample_s, end_time_s)
+        return ops.select(stop >= end_time_s - self.slack_s, end_time_s, stop)
 
     def divides(self, duration_s: float) -> bool:
         """Whether ``duration_s`` is a whole number of sample periods."""
@@ -166,6 +183,11 @@ class ReferenceTorque:
         name = f"{biped.mjmodel_name}_reference_{type(controller).__name__}_{phase}"
         compiled = CompiledFunction.bundle(functions, name, compile=compile)
         self._functions = dict(zip(biped.leg_names, compiled, strict=True))
+        #: The symbolic function of each stance leg, to compose further compiled functions from
+        #: (:mod:`.sample_chain`): ``(q, qd, p, mu, sigma, mode) -> reference_torque``.
+        self.expressions: dict[str, ca.Function] = dict(
+            zip(biped.leg_names, functions, strict=True)
+        )
         self.set_parameters(self.parameters)
 
     def set_parameters(self, parameters: np.ndarray) -> None:

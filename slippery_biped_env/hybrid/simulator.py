@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 from dataclasses import dataclass, replace
 from typing import Any, NoReturn
 
@@ -70,9 +71,10 @@ from slippery_biped_env.hybrid.guards import (
 )
 from slippery_biped_env.hybrid.integrator import ACCOUNTS, DomainFunctions, build_domain_functions
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
+from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS, SampleChains
 from slippery_biped_env.hybrid.sampling import ReferenceTorque, SampleClock
 from slippery_biped_env.hybrid.state import Observation, SimulationFault, SimulatorState
-from slippery_biped_env.hybrid.stepping import EventStepper
+from slippery_biped_env.hybrid.stepping import EventStepper, reached
 from slippery_biped_env.hybrid.terrain import FrictionField
 
 __all__ = ["HybridSimulator", "Observation", "SimulationFault", "SimulatorState", "Trajectory"]
@@ -146,10 +148,15 @@ class HybridSimulator:
             :meth:`advance`, until the next sample; between samples the dynamics are integrated
             with that constant input. ``None`` (the default) evaluates the controller inside the
             integration, in continuous time.
+        samples_per_call: under a sample clock, sample intervals that one compiled call may
+            take while no event happens (:mod:`.sample_chain`); one more than the samples in a
+            control period lets one call cover a period. ``None`` runs every sample through the
+            Python loop (the reference implementation, and the path of every event anyway), as
+            does the environment variable ``SLIPPERY_BIPED_SAMPLE_CHAINS=0``.
+        compile: generate and compile C for the integrators (else CasADi's virtual machine).
 
     ``friction`` (a :class:`FrictionField`) may be replaced between resets: compiled functions
     take mu as an input, so another ground needs no recompilation.
-        compile: generate and compile C for the integrators (else CasADi's virtual machine).
     """
 
     def __init__(
@@ -170,6 +177,7 @@ class HybridSimulator:
         record: bool = False,
         compile: bool = True,
         sample_clock: SampleClock | None = None,
+        samples_per_call: int | None = 11,
     ):
         if not (math.isfinite(max_substep) and max_substep > 0):
             raise ValueError(f"max_substep must be a positive number of seconds, not {max_substep}")
@@ -216,6 +224,39 @@ class HybridSimulator:
         self._functions: dict[tuple[str, str], DomainFunctions] = build_domain_functions(
             biped, integrated, self.substeps_per_call, compile=compile
         )
+        if os.environ.get("SLIPPERY_BIPED_SAMPLE_CHAINS", "1") == "0":
+            samples_per_call = None
+        self._chains: SampleChains | None = None
+        if (
+            self._reference is not None
+            and sample_clock is not None
+            and samples_per_call is not None
+        ):
+            self._chains = SampleChains(
+                self._functions,
+                self._reference,
+                sample_clock,
+                self.max_substep,
+                samples_per_call,
+                library_name="_".join(
+                    part
+                    for part in (
+                        biped.mjmodel_name,
+                        "chain",
+                        type(self.controller).__name__,
+                        getattr(self.controller, "phase", ""),
+                        str(samples_per_call),
+                    )
+                    if part
+                ),
+                compile=compile,
+            )
+        self._interval_counts = {"chain": 0, "loop": 0}
+        #: Per stance leg, the (low, high) torque limits in stance order (N m).
+        self._stance_torque_limits = {
+            leg: tuple(biped.torque_limits[biped.labellings[leg].actuator_order].T.copy())
+            for leg in biped.leg_names
+        }
         self._n = biped.n
         self._m = biped.tree.actuation.shape[1]
         self._parameters = np.asarray(self.controller.default_parameters(), dtype=float)
@@ -314,6 +355,12 @@ class HybridSimulator:
         return list(self._log_book.events)
 
     @property
+    def sample_interval_counts(self) -> dict[str, int]:
+        """Under a sample clock, the held-input intervals since reset taken by compiled chains
+        (``"chain"``) and by the Python loop (``"loop"``, every event among them)."""
+        return dict(self._interval_counts)
+
+    @property
     def totals(self) -> dict[str, float]:
         """Running integrals since reset (see :data:`.integrator.ACCOUNTS`) and impact losses."""
         values = dict(zip(ACCOUNTS, self._x[2 * self._n :].tolist(), strict=True))
@@ -356,12 +403,11 @@ class HybridSimulator:
     def observe(self, held_input: np.ndarray | None = None) -> Observation:
         """Torques, contact force, guards and accelerations at the current state."""
         held = self._held if held_input is None else self._check_held(held_input)
-        observation = self._observe(self._domain, held)
+        sample = None
         if self._reference is not None:  # the controller is not in the integrator: its sample
-            limits = self.biped.torque_limits[self.biped.labellings[self._stance].actuator_order]
-            sample = np.clip(self._reference_sample, limits[:, 0], limits[:, 1])
-            observation = replace(observation, reference_torque=sample)
-        return observation
+            low, high = self._stance_torque_limits[self._stance]
+            sample = np.minimum(np.maximum(self._reference_sample, low), high)
+        return self._observe(self._domain, held, reference_torque=sample)
 
     def get_state(self) -> SimulatorState:
         """The full state of the simulation, to restore later with :meth:`set_state`."""
@@ -524,6 +570,7 @@ class HybridSimulator:
         self._fault = None
         self._recorder.clear()
         self._is_reset = True
+        self._interval_counts = {"chain": 0, "loop": 0}
         self._starting = True  # until the start is decided (a start is a sample instant)
         self._held_per_motor = np.zeros(self._m)
         self._next_sample_s = self._time  # a start is a sample instant
@@ -570,7 +617,7 @@ class HybridSimulator:
     def _run_until(self, end_time: float, duration: float, *, until_impact: bool = False) -> None:
         """Integrate to ``end_time`` with the held input as it is (or to the first impact)."""
         impacts = self._impacts
-        while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
+        while self._fault is None and not reached(self._time, end_time):
             self._calls += 1
             if self._calls > self.max_calls_per_advance:
                 self._set_fault(
@@ -590,30 +637,82 @@ class HybridSimulator:
         restarts the clock), so the motion after a touchdown depends on the post-impact state
         alone, however the caller splits time into calls. A new held input (an action) takes
         effect at once, added to the reference torque of the sample being held."""
-        assert self.sample_clock is not None
-        period = self.sample_clock.period_s
-        slack = 1e-9 * period  # a sample due this close to a time is taken at it
+        clock = self.sample_clock
+        assert clock is not None
         self._held_per_motor = self._to_motors(held)
         self._held = self._reference_sample + self._held_per_motor[self._actuator_order()]
-        if self._next_sample_s <= self._time + slack:
+        if clock.is_due(self._next_sample_s, self._time):
             self._sample(self.foot_modes[0])
-        self._settle_contacts()
-        while self._fault is None and end_time - self._time > 1e-13 * max(1.0, end_time):
-            stop = min(self._next_sample_s, end_time)
-            if stop >= end_time - slack:
-                stop = end_time
-            self._run_until(stop, duration, until_impact=self.sample_clock.resample_at_impact)
-            if self._fault is None and self._next_sample_s <= self._time + slack:
-                self._sample(self.foot_modes[0])
+        settled = False  # whether the contact modes are known to hold under the held input
+        while self._fault is None and not reached(self._time, end_time):
+            # The event-free intervals ahead in one compiled call. Its first interval checks what
+            # settling would (the guards under the new input), so it runs before settling.
+            if self._run_chain(end_time):
+                if self._fault is not None or reached(self._time, end_time):
+                    break
+                self._sample(self.foot_modes[0])  # it stopped at a sample instant
+                settled = False
+            # What the chain cannot take: an event, a mode decision, a shorter step.
+            if not settled:
                 self._settle_contacts()
+            stop = clock.interval_end(self._next_sample_s, end_time)
+            self._run_until(stop, duration, until_impact=clock.resample_at_impact)
+            self._interval_counts["loop"] += 1
+            settled = True
+            if self._fault is None and clock.is_due(self._next_sample_s, self._time):
+                self._sample(self.foot_modes[0])
+                settled = False
+        if self._fault is None and clock.is_due(self._next_sample_s, self._time):
+            self._sample(self.foot_modes[0])  # (a chain that ended at a sample instant)
+            self._settle_contacts()
+
+    def _run_chain(self, end_time: float) -> bool:
+        """The event-free sample intervals ahead in one compiled call (:mod:`.sample_chain`);
+        False if it took none (an event, or a state the chain does not cover, is next)."""
+        if (
+            self._chains is None
+            or self._domain.kind not in CHAIN_KINDS
+            or self._recorder.enabled
+            or self._stepper.separating
+        ):
+            return False
+        residual = self._held_per_motor[self._actuator_order()]
+        run = self._chains.run(
+            (self._stance, self._domain.kind),
+            self._load_inputs,
+            state=self._x,
+            tolerance=self.tolerance,
+            time=self._time,
+            end_time=end_time,
+            next_sample_s=self._next_sample_s,
+            step_length=self._stepper.step_length,
+            reference=self._reference_sample,
+            residual=residual,
+            mu=self._mu,
+            reference_mode=self._reference_mode(self.foot_modes[0]),
+        )
+        if run is None:
+            return False
+        self._x, self._time = run.state, run.time
+        self._interval_counts["chain"] += run.intervals
+        self._stepper.guards, self._stepper.step_length = run.guards, run.step_length
+        self._reference_sample, self._next_sample_s = run.reference, run.next_sample_s
+        self._held = run.reference + residual
+        return True
+
+    @staticmethod
+    def _reference_mode(stance_mode: Domain) -> tuple[str, float]:
+        """The reference's view of the stance foot's contact mode: its name (sticking, also
+        for the stick-like modes of double support; slipping; in the air) and sigma."""
+        mode = stance_mode.kind if stance_mode.kind in ("slip", "flight") else "stick"
+        return mode, float(stance_mode.slip_direction or 1)
 
     def _sample(self, stance_mode: Domain) -> None:
         """The controller's torque now, from the state and the stance foot's contact mode
         (sticking, slipping or in the air), held with the held input per motor from here on,
         until the next sample one period later."""
         assert self._reference is not None and self.sample_clock is not None
-        mode = stance_mode.kind if stance_mode.kind in ("slip", "flight") else "stick"
-        sigma = float(stance_mode.slip_direction or 1)
+        mode, sigma = self._reference_mode(stance_mode)
         q, qd = self._x[: self._n], self._x[self._n : 2 * self._n]
         reference = self._reference(self._stance, q, qd, self._mu, mode, sigma)
         if not np.all(np.isfinite(reference)):
@@ -1128,14 +1227,19 @@ class HybridSimulator:
         modes: FootModes | None = None,
         stance: str | None = None,
         mu: float | None = None,
+        reference_torque: np.ndarray | None = None,
     ) -> Observation:
+        """What the domain's ``observe`` function gives at the current state under ``held``;
+        ``reference_torque`` replaces the one computed inside (a sampled reference's)."""
         observe = self._functions[(self._stance if stance is None else stance, domain.kind)].observe
         self._load_inputs(observe, self._x, 0.0, domain, held, modes=modes, mu=mu)
         observe.evaluate()
         res = observe.res
         return Observation(
             torque=res.torque.copy(),
-            reference_torque=res.reference_torque.copy(),
+            reference_torque=(
+                res.reference_torque.copy() if reference_torque is None else reference_torque
+            ),
             contact_forces=res.contact_forces.reshape(2, 2).copy(),
             guards=res.guards.copy(),
             qdd=res.qdd.copy(),

@@ -19,15 +19,26 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
 
 from slippery_biped_env.dynamics import CompiledFunction
+from slippery_biped_env.hybrid.arithmetic import NUMERIC, Arithmetic
 from slippery_biped_env.hybrid.guards import GuardSlot
 from slippery_biped_env.hybrid.integrator import DomainFunctions
 
-__all__ = ["MAX_STALLS", "SEPARATING_TOLERANCE_M", "EventStepper", "InputLoader", "StepOutcome"]
+__all__ = [
+    "MAX_STALLS",
+    "SEPARATING_TOLERANCE_M",
+    "EventStepper",
+    "InputLoader",
+    "StepOutcome",
+    "grown_step_length",
+    "reached",
+    "takes_single_step",
+]
 
 #: Guards handled at the same instant without leaving it: more is a ``stalled`` fault.
 MAX_STALLS = 20
@@ -39,6 +50,36 @@ _NO_HITS = np.zeros(0, dtype=np.intp)
 #: Fills a compiled function's inputs for the current domain: (function, state, step length h),
 #: with h = 0 for a function that takes no step length or to leave it at zero.
 InputLoader = Callable[[CompiledFunction, np.ndarray, float], None]
+
+
+def reached(time: Any, end_time: Any, ops: Arithmetic = NUMERIC) -> Any:
+    """Whether integration to ``end_time`` is done at ``time`` (up to round-off of step sums)."""
+    return end_time - time <= 1e-13 * ops.maximum(1.0, end_time)
+
+
+def grown_step_length(
+    step_length: Any, h: Any, worst: Any, max_substep: Any, ops: Arithmetic = NUMERIC
+) -> Any:
+    """The step length after an accepted step of ``h`` s whose error norm was ``worst`` (<= 1).
+
+    It grows by the usual fifth-root rule (at most fivefold). A step cut short by the end of the
+    interval (``h`` below the step length) says nothing against the current length, which it
+    never shortens.
+    """
+    # (Growth is capped at 5 for any error below (0.9 / 5)^5 = 1.9e-4, so flooring the error at
+    # 1e-10 changes nothing but keeps 0 ** -0.2 out of the arithmetic.)
+    growth = ops.minimum(5.0, 0.9 * ops.maximum(worst, 1e-10) ** (-0.2))
+    limited_by_end = h < step_length  # a short remainder, not the error, set this step
+    return ops.minimum(
+        max_substep, ops.select(limited_by_end, ops.maximum(step_length, h * growth), h * growth)
+    )
+
+
+def takes_single_step(
+    step_length: Any, max_substep: Any, remaining: Any, ops: Arithmetic = NUMERIC
+) -> Any:
+    """Whether a remainder of ``remaining`` s is taken in one step (``single_step_remainders``)."""
+    return remaining <= ops.minimum(step_length, max_substep)
 
 
 @dataclass(frozen=True)
@@ -115,7 +156,9 @@ class EventStepper:
         """One compiled call towards ``end_time``, or up to the first guard zero in it."""
         while True:
             remaining = end_time - time
-            if self.single_step_remainders and remaining <= min(self.step_length, self.max_substep):
+            if self.single_step_remainders and takes_single_step(
+                self.step_length, self.max_substep, remaining
+            ):
                 n_sub, h = 1, remaining
                 step = functions.step
                 load_inputs(step, state, h)
@@ -186,12 +229,7 @@ class EventStepper:
                 return self._stay(state, time, h, fault=fault)
             shrink = 0.2 if not np.isfinite(worst) else max(0.2, 0.9 * worst ** (-0.2))
             self.step_length = max(self.min_substep, h * shrink)
-        growth = 5.0 if worst == 0 else min(5.0, 0.9 * worst ** (-0.2))
-        limited_by_end = h < self.step_length  # a short remainder, not the error, set this step
-        self.step_length = min(
-            self.max_substep,
-            max(self.step_length, h * growth) if limited_by_end else h * growth,
-        )
+        self.step_length = grown_step_length(self.step_length, h, worst, self.max_substep)
         if self.separating:  # the rising feet seen above the ground are ordinary again
             self.separating = frozenset(i for i in self.separating if guards[i, checked - 1] <= 0)
         if hits.size == 0:

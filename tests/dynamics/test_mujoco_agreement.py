@@ -8,6 +8,7 @@ Every test runs on AMBER-3M and on RABBIT, a second robot written with other con
 
 from __future__ import annotations
 
+import casadi as ca
 import mujoco
 import numpy as np
 import pytest
@@ -51,6 +52,22 @@ def test_bias_matches_qfrc_bias(biped, states):
     for q, qd in states:
         data = _mujoco_at(biped, q, qd)
         _close(biped.evaluate(q, qd).bias, data.qfrc_bias)
+
+
+def test_bias_equals_the_lagrange_form(biped, states):
+    """H is built as sum_i m_i J_i^T (Jdot_i qd - g) + I_i J_ti^T Jdot_ti qd (the symbolic
+    module's docstring); Lagrange's equations give it from D and the potential energy alone."""
+    sym = biped.symbolic
+    kinetic = 0.5 * ca.dot(sym.qd, sym.D @ sym.qd)
+    lagrange = (
+        ca.jacobian(sym.D @ sym.qd, sym.q) @ sym.qd
+        - ca.gradient(kinetic, sym.q)
+        + ca.gradient(sym.potential_energy, sym.q)
+    )
+    both = ca.Function("both", [sym.q, sym.qd], [sym.H, lagrange])
+    for q, qd in states:
+        built, expected = (np.array(value).ravel() for value in both(q, qd))
+        _close(built, expected)
 
 
 def test_feet_match_site_kinematics(biped, states):

@@ -1,0 +1,141 @@
+"""The compiled sample chain against the Python loop it stands in for.
+
+A chain takes the event-free sample intervals of a control period in one compiled call and leaves
+every event to the Python loop (see :mod:`slippery_biped_env.hybrid.sample_chain`). With and
+without it, a simulation must have the same events at the same times (1e-9 s) and the same states
+(1e-9); it is built to agree bit for bit. Each case also checks that the chain did take a share of
+the intervals, so that a chain that never runs cannot pass.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.envs import LATEST_ENV_ID
+from slippery_biped_env.gait import load_gait
+from slippery_biped_env.hybrid import FAULT_REASONS, FrictionField, HybridSimulator
+from slippery_biped_env.hybrid.domains import Domain
+from slippery_biped_env.hybrid.sampling import SampleClock
+
+PERIOD_S = 0.01
+
+
+def _twins(amber, gait_name: str, friction, controller: str) -> list[HybridSimulator]:
+    """The same sampled simulation with the chain (first) and with the Python loop alone."""
+    gait = load_gait(gait_name)
+    sims = []
+    for samples_per_call in (11, None):
+        sim = HybridSimulator(
+            amber,
+            gait.reference_controller(controller),
+            friction=friction,
+            max_substep=2.5e-3,
+            substeps_per_call=4,
+            tolerance=1e-8,
+            sample_clock=SampleClock.from_rate(1000),
+            samples_per_call=samples_per_call,
+        )
+        sim.reset_at_touchdown(*gait.pre_impact, gait.stance_leg)
+        sims.append(sim)
+    return sims
+
+
+def _run_both(sims: list[HybridSimulator], periods: int, amplitude: float, seed: int = 0):
+    """Advance both under the same random held inputs; the domains each period started in, and
+    how many intervals the chain took in each."""
+    rng = np.random.default_rng(seed)
+    chained, domains = [], []
+    for _ in range(periods):
+        held = amplitude * rng.uniform(-1.0, 1.0, 4)
+        before = sims[0].sample_interval_counts["chain"]
+        domains.append(sims[0].domain)
+        results = [sim.advance(PERIOD_S, held) for sim in sims]
+        chained.append(sims[0].sample_interval_counts["chain"] - before)
+        assert np.abs(sims[0].q - sims[1].q).max() <= 1e-9
+        assert np.abs(sims[0].qd - sims[1].qd).max() <= 1e-9
+        assert sims[0].totals == pytest.approx(sims[1].totals, abs=1e-9)
+        assert (results[0].fault is None) == (results[1].fault is None)
+        if results[0].fault is not None:
+            assert results[0].fault.reason == results[1].fault.reason
+            break
+    _same_events(sims)
+    assert sims[1].sample_interval_counts["chain"] == 0
+    return domains, chained
+
+
+def _same_events(sims: list[HybridSimulator]) -> None:
+    chained, looped = sims[0].events, sims[1].events
+    assert [event.edge for event in chained] == [event.edge for event in looped]
+    for a, b in zip(chained, looped, strict=True):
+        assert abs(a.time - b.time) <= 1e-9
+        assert a.stance_after == b.stance_after and a.domain_after is b.domain_after
+
+
+@pytest.mark.parametrize(
+    ("gait", "mu", "controller"),
+    [("sticky-0.30", 1.0, "pd"), ("slippery-0.30", 0.1, "io"), ("slippery-0.30", 1.0, "pd")],
+)
+def test_the_chain_reproduces_the_loop_on_the_stored_gaits(amber, gait, mu, controller):
+    """1.5 s of each gait (several steps, each with its impact, and slips where the gait slips)
+    under small random residuals: most intervals go through the chain, with the same result."""
+    sims = _twins(amber, gait, mu, controller)
+    _run_both(sims, 150, amplitude=2.0)
+    counts = sims[0].sample_interval_counts
+    assert sum(1 for e in sims[0].events if e.is_impact) >= 2
+    assert counts["chain"] > 4 * counts["loop"]
+
+
+def test_the_chain_reproduces_the_loop_in_double_support(amber):
+    """On ice (mu = 0.05) the slippery gait ends in double support, both feet sliding: the chain
+    takes double-support intervals too, with the same events and states."""
+    sims = _twins(amber, "slippery-0.30", 0.05, "pd")
+    domains, chained = _run_both(sims, 150, amplitude=1.0)
+    in_double = [n for domain, n in zip(domains, chained, strict=True) if domain is Domain.DOUBLE]
+    assert in_double and sum(in_double) > 0
+
+
+def test_the_chain_reproduces_the_loop_across_friction_patches(amber):
+    """Narrow patches under a sliding foot: the patch crossings are events (left to the loop),
+    and the intervals between them go through the chain."""
+    patches = tuple((x, x + 0.02, 0.14) for x in np.arange(-1.0, 3.0, 0.04))
+    field = FrictionField(0.1, patches=patches)
+    sims = _twins(amber, "slippery-0.30", field, "io")
+    _run_both(sims, 120, amplitude=1.0)
+    assert any(event.edge == "patch" for event in sims[0].events)
+    assert sims[0].sample_interval_counts["chain"] > 0
+
+
+def test_the_chain_reproduces_the_loop_up_to_a_fault(monkeypatch):
+    """An episode that ends in a physics fault (dry ground onto an ice patch under random
+    residuals; seed 60 ends in a ``painleve`` fault, found by search): the same observations
+    every step, and the same fault, with and without the chain."""
+    kwargs = {
+        "gait": "slippery-0.42",
+        "friction": (1.3, 2.0),
+        "friction_patches": ((0.3, 0.8, 0.03),),
+        "reset_noise_scale": 0.06,
+        "disable_env_checker": True,
+    }
+    runs = []
+    for chains in ("1", "0"):
+        monkeypatch.setenv("SLIPPERY_BIPED_SAMPLE_CHAINS", chains)
+        env = gym.make(LATEST_ENV_ID, **kwargs)
+        rng = np.random.default_rng(60)
+        observation, info = env.reset(seed=60)
+        observations = [observation]
+        for _ in range(400):
+            observation, _, terminated, truncated, info = env.step(0.8 * rng.uniform(-1, 1, 4))
+            observations.append(observation)
+            if terminated or truncated:
+                break
+        counts = env.unwrapped._backend.simulator.sample_interval_counts
+        runs.append((np.array(observations), info["termination_reason"], counts["chain"]))
+        env.close()
+    (chained, reason, taken), (looped, looped_reason, not_taken) = runs
+    assert reason in FAULT_REASONS and reason == looped_reason
+    assert chained.shape == looped.shape
+    assert np.abs(chained - looped).max() <= 1e-9
+    assert taken > 0 and not_taken == 0
