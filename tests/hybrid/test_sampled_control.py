@@ -142,12 +142,14 @@ def test_a_bad_sample_period_is_named(period):
 
 
 def _slide_on_the_cone_boundary():
-    """slippery-0.30 under sampled PD at mu = 0.2 (seed 0): at t = 6.3267 s a sample leaves the
+    """slippery-0.30 under sampled PD at mu = 0.2 (seed 1): at t = 4.6887 s a sample leaves the
     stance foot at rest with its stick forces on the cone boundary to round-off, so the slide
-    it starts has zero acceleration and cannot be seen within the shortest step."""
+    it starts has zero acceleration and cannot be seen within the shortest step. (Found by
+    search, as any such instant is: it depends on the trajectory's last bits, and moves when
+    the arithmetic of the dynamics changes.)"""
     env = gym.make("SlipperyBiped-v2", gait="slippery-0.30", reference_controller="pd")
-    env.reset(seed=0, options={"friction": 0.2})
-    for _ in range(632):
+    env.reset(seed=1, options={"friction": 0.2})
+    for _ in range(468):
         assert not env.step(np.zeros(4))[2]
     return env
 
@@ -161,10 +163,10 @@ def test_a_slide_that_cannot_be_seen_to_start_is_settled_not_a_zeno_fault(monkey
     env = _slide_on_the_cone_boundary()
     _, _, terminated, _, info = env.step(np.zeros(4))
     assert not terminated
-    edges = [(round(e["time"], 6), e["edge"]) for e in info["events"]]
-    assert (6.32667, "0->s") in edges
-    stop = next(t for t, edge in edges if edge == "s->0" and t > 6.32667)
-    assert 1e-5 < stop - 6.32667 < 1e-3  # a real slide, seen and located
+    edges = [(e["time"], e["edge"]) for e in info["events"]]
+    start = next(t for t, edge in edges if edge == "0->s" and abs(t - 4.68874) < 1e-5)
+    stop = next(t for t, edge in edges if edge == "s->0" and t > start)
+    assert 1e-5 < stop - start < 1e-3  # a real slide, seen and located
     env.close()
 
     monkeypatch.setattr(simulator_module, "_SLIDE_PROBE_S", 0.0)  # no limit taken: the fault
