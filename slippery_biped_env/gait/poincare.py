@@ -156,7 +156,7 @@ class PoincareMap:
         try:
             sim.reset_at_touchdown(q, qd, self.labelling.stance_leg)
         except ValueError as error:  # the chart point is not a touchdown state
-            raise StepFailed(str(error)) from None
+            raise StepFailed(f"the chart point is no touchdown state: {error}") from None
         if sim.fault is not None:
             raise StepFailed(str(sim.fault))
         start_x = float(sim.foot_position(sim.stance_leg)[0])
@@ -200,20 +200,33 @@ class PoincareMap:
         return np.column_stack(columns)
 
     def analyse(
-        self, q: np.ndarray, qd: np.ndarray, *, tolerance: float = 1e-9, max_iterations: int = 12
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        *,
+        tolerance: float = 1e-9,
+        max_iterations: int = 12,
+        settling_steps: int = 40,
     ) -> StabilityResult:
-        """Newton's method for the fixed point from a pre-impact guess, then the multipliers."""
-        point = self.chart(q, qd, self.labelling.stance_leg)
+        """The fixed point from a pre-impact guess, then the multipliers.
+
+        Newton's method from the guess first. A controller that does not enforce the gait's
+        orbit exactly (PD) has its own orbit, which may lie too far from the gait's for Newton:
+        a full step can leave the chart points that are touchdowns at all (the swing foot at
+        ground level but moving up). Then the map itself is iterated from the guess (up to
+        ``settling_steps`` walking steps; a stable orbit attracts), and Newton's method restarts
+        from there, each step halved while it leaves the touchdown states.
+        """
+        start = self.chart(q, qd, self.labelling.stance_leg)
         self.search_near(q)
-        for iteration in range(1, max_iterations + 1):  # noqa: B007 (reported below)
-            image, _ = self.step(point)
-            residual = image - point
-            jacobian = self.jacobian(point)
-            if np.max(np.abs(residual)) < tolerance:
-                break
-            point = point - np.linalg.solve(jacobian - np.eye(point.size), residual)
-        else:
-            raise StepFailed(f"Newton's method did not converge in {max_iterations} iterations")
+        try:
+            point, jacobian, iteration = self._newton(start, tolerance, max_iterations)
+        except StepFailed as first:
+            self.search_near(q)
+            point = self._settle(start, settling_steps, first)
+            point, jacobian, iteration = self._newton(
+                point, tolerance, max_iterations, backtrack=True
+            )
         image, info = self.step(point, sample_forces=True)
         multipliers = np.linalg.eigvals(jacobian)
         multipliers = multipliers[np.argsort(-np.abs(multipliers))]
@@ -232,6 +245,52 @@ class PoincareMap:
             slip_distance_m=float(info["slip_distance"]),
             edges=info["edges"],
         )
+
+    def _newton(
+        self, point: np.ndarray, tolerance: float, max_iterations: int, *, backtrack: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """(fixed point, dP/dpoint there, iterations) by Newton's method on P(x) - x."""
+        for iteration in range(1, max_iterations + 1):
+            image, _ = self.step(point)
+            residual = image - point
+            jacobian = self.jacobian(point)
+            if np.max(np.abs(residual)) < tolerance:
+                return point, jacobian, iteration
+            update = np.linalg.solve(jacobian - np.eye(point.size), residual)
+            point = self._newton_step(point, update) if backtrack else point - update
+        raise StepFailed(f"Newton's method did not converge in {max_iterations} iterations")
+
+    def _newton_step(self, point: np.ndarray, update: np.ndarray, halvings: int = 6) -> np.ndarray:
+        """``point - update``, the update halved until the map is defined at the result."""
+        for _ in range(halvings):
+            candidate = point - update
+            try:
+                self.step(candidate)
+            except StepFailed:
+                update = 0.5 * update
+                continue
+            return candidate
+        raise StepFailed(
+            f"Newton's method for the fixed point leaves the states from which a step can start "
+            f"(the swing foot touching down): even 1/{2**halvings} of its step does"
+        )
+
+    def _settle(self, point: np.ndarray, steps: int, cause: StepFailed) -> np.ndarray:
+        """The chart point after up to ``steps`` walking steps from ``point`` (fewer once the
+        residual is below 1e-6), for Newton's method to restart from."""
+        for _ in range(steps):
+            try:
+                image, _ = self.step(point)
+            except StepFailed as error:
+                raise StepFailed(
+                    f"no fixed point near the gait's orbit: Newton's method from it failed "
+                    f"({cause}), and walking on from it failed too ({error})"
+                ) from None
+            done = np.max(np.abs(image - point)) < 1e-6
+            point = image
+            if done:
+                break
+        return point
 
 
 def _foot_on_ground(height: Callable[[float], float], guess: float) -> float:

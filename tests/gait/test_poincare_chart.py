@@ -8,7 +8,7 @@ import pytest
 
 from slippery_biped_env.control import OutputPD
 from slippery_biped_env.gait import PoincareMap, load_gait
-from slippery_biped_env.gait.poincare import NoConsistentStart
+from slippery_biped_env.gait.poincare import NoConsistentStart, StepFailed
 from slippery_biped_env.hybrid import HybridSimulator
 
 
@@ -58,3 +58,35 @@ def test_a_swing_leg_too_short_to_reach_the_ground_is_no_start(chart):
     point[3] = 2.5  # swing knee folded: the foot's circle stays above the ground
     with pytest.raises(NoConsistentStart, match="cannot reach the ground"):
         poincare.state(point)
+
+
+class _ToyMap(PoincareMap):
+    """P(x) = x / 2 + x^2 on |x| < 1 (a step from elsewhere fails, as from a chart point that is
+    no touchdown state). Its fixed point 0 attracts; from x = 0.24, where P - x is nearly flat,
+    Newton's full step lands at -2.9, outside."""
+
+    def __init__(self):  # (no simulator: only the fixed-point search is exercised)
+        pass
+
+    def step(self, point, *, sample_forces=False):
+        if np.max(np.abs(point)) >= 1.0:
+            raise StepFailed("the chart point is no touchdown state")
+        return 0.5 * point + point**2, {}
+
+    def jacobian(self, point, step=1e-6):
+        return np.array([[0.5 + 2.0 * point[0]]])
+
+
+def test_newton_steps_are_halved_while_they_leave_the_touchdown_states():
+    toy = _ToyMap()
+    with pytest.raises(StepFailed):
+        toy._newton(np.array([0.24]), 1e-12, 12)
+    point, jacobian, _ = toy._newton(np.array([0.24]), 1e-12, 12, backtrack=True)
+    assert abs(point[0]) < 1e-12 and jacobian[0, 0] == pytest.approx(0.5)
+
+
+def test_settling_walks_the_map_towards_its_orbit_and_says_why_it_cannot():
+    toy = _ToyMap()
+    assert abs(toy._settle(np.array([0.3]), 40, StepFailed("newton"))[0]) < 1e-5
+    with pytest.raises(StepFailed, match="walking on from it failed too"):
+        toy._settle(np.array([1.5]), 40, StepFailed("newton"))
