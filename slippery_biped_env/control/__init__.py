@@ -1,4 +1,5 @@
-"""HZD control: Bezier virtual constraints, the phase variable, and the reference controllers."""
+"""HZD control: Bezier virtual constraints, the phase variable, the reference controllers, and
+the friction estimate a controller can adapt to."""
 
 from slippery_biped_env.control.bezier import (
     alpha_matrix,
@@ -13,6 +14,7 @@ from slippery_biped_env.control.controllers import (
     OutputPD,
     gait_parameter_vector,
 )
+from slippery_biped_env.control.friction_estimate import FrictionEstimator
 from slippery_biped_env.control.virtual_constraints import (
     PHASES,
     OutputTerms,
@@ -24,6 +26,7 @@ __all__ = [
     "DEFAULT_PD_GAINS",
     "PHASES",
     "REFERENCE_CONTROLLERS",
+    "FrictionEstimator",
     "InputOutputLinearizing",
     "OutputPD",
     "OutputTerms",

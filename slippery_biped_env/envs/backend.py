@@ -41,6 +41,7 @@ class Snapshot:
 
     q: np.ndarray  # MuJoCo dof order, m and rad
     qd: np.ndarray
+    qdd: np.ndarray  # the generalised accelerations now (under the torque held now)
     stance_leg: str
     domain: str  # "stick", "slip", "flight" or "double" (both feet on the ground)
     foot_modes: tuple[str, str]  # stance foot, other foot: "stick", "slip" or "flight"

@@ -114,6 +114,7 @@ class HybridBackend:
         return Snapshot(
             q=sim.q,
             qd=sim.qd,
+            qdd=observation.qdd,
             stance_leg=sim.stance_leg,
             domain=sim.domain.kind,
             foot_modes=tuple(mode.kind for mode in sim.foot_modes),  # type: ignore[arg-type]

@@ -290,6 +290,7 @@ class MujocoBackend:
         return Snapshot(
             q=self.q,
             qd=self.qd,
+            qdd=self.data.qacc.copy(),
             stance_leg=self.stance_leg,
             domain=domain,
             foot_modes=modes,

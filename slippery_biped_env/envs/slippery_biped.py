@@ -12,7 +12,11 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 
-from slippery_biped_env.control import DEFAULT_PD_GAINS, REFERENCE_CONTROLLERS
+from slippery_biped_env.control import (
+    DEFAULT_PD_GAINS,
+    REFERENCE_CONTROLLERS,
+    FrictionEstimator,
+)
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs import arguments
 from slippery_biped_env.envs.backend import BACKENDS, PhysicsBackend, make_backend
@@ -59,7 +63,8 @@ _ANGLE, _RATE, _SPEED = (-np.pi, np.pi), (-50.0, 50.0), (-10.0, 10.0)
 _OBSERVATION_BOUNDS = np.array(
     [
         *[(0.0, 2.0), *[_ANGLE] * 5, _SPEED, _SPEED, *[_RATE] * 5, (-2.0, 3.0), (-1.0, 1.0)],
-        (0.0, arguments.MAX_FRICTION),
+        (0.0, arguments.MAX_FRICTION),  # mu (observe_friction)
+        (0.0, arguments.MAX_FRICTION),  # its estimate (observe_friction_estimate)
     ]
 )
 
@@ -99,8 +104,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     the integration and the action is held in stance order. Actions outside [-1, 1] are clipped.
 
     ## Observation Space
-    ``Box(low, high, (15,), float64)``, 16 with ``observe_friction``; stance order, no absolute
-    x; values are clipped to the bounds:
+    ``Box(low, high, (15,), float64)``, one more with ``observe_friction`` and one more with
+    ``observe_friction_estimate``; stance order, no absolute x; values are clipped to the bounds:
 
     | Num | Observation | Min | Max | Unit |
     |-----|-------------|-----|-----|------|
@@ -113,6 +118,13 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | 13 | phase variable tau of the gait (0 at touchdown, 1 at the next) | -2 | 3 | 1 |
     | 14 | stance leg: +1 left, -1 right | -1 | 1 | 1 |
     | 15 | friction coefficient mu under the stance foot (``observe_friction``) | 0 | 10 | 1 |
+    | 15 or 16 | the robot's own estimate of mu (``observe_friction_estimate``) | 0 | 10 | 1 |
+
+    The estimate (:class:`~slippery_biped_env.control.FrictionEstimator`) is what a robot can
+    know: the contact forces inferred from the commanded torques, the measured accelerations and
+    the model, read through Coulomb's law (a sliding foot measures mu, a sticking one bounds it
+    from below), from 1.0 (dry ground) until the ground says otherwise. ``observe_friction`` is
+    the oracle.
 
     ## Rewards
     ``reward = reward_progress + reward_survival + reward_energy + reward_speed_tracking``, per
@@ -204,6 +216,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``control_period`` | ``0.01`` | s per env step |
     | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
     | ``observe_friction`` | ``False`` | append mu to the observation |
+    | ``observe_friction_estimate`` | ``False`` | append the robot's estimate of mu (also in info) |
     | ``progress_reward_weight`` | ``0.0`` (v0: ``1.0``) | weight of ``reward_progress`` |
     | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
     | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
@@ -294,6 +307,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         control_period: float = 0.01,
         reset_noise_scale: float = 0.005,
         observe_friction: bool = False,
+        observe_friction_estimate: bool = False,
         progress_reward_weight: float = 1.0,
         survival_reward_weight: float = 1.0,
         energy_cost_weight: float = 1.0,
@@ -324,6 +338,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         if not reset_noise_scale >= 0:
             raise ValueError(f"reset_noise_scale must be >= 0, not {reset_noise_scale!r}")
         observe_friction = arguments.flag("observe_friction", observe_friction)
+        observe_friction_estimate = arguments.flag(
+            "observe_friction_estimate", observe_friction_estimate
+        )
         weights = RewardWeights(
             arguments.finite_number("progress_reward_weight", progress_reward_weight),
             arguments.finite_number("survival_reward_weight", survival_reward_weight),
@@ -348,6 +365,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self.control_period = float(control_period)
         self.reset_noise_scale = float(reset_noise_scale)
         self.observe_friction = observe_friction
+        self.observe_friction_estimate = observe_friction_estimate
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_period)}
 
@@ -388,9 +406,13 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._weight_n = self._mass_kg * self._gravity
         self._renderer: BipedRenderer | None = None
 
-        low, high = _OBSERVATION_BOUNDS[:, 0], _OBSERVATION_BOUNDS[:, 1]
-        if not observe_friction:
-            low, high = low[:-1], high[:-1]
+        base = _OBSERVATION_BOUNDS.shape[0] - 2  # the rows every observation has
+        rows = (
+            list(range(base)) + [base] * observe_friction + [base + 1] * observe_friction_estimate
+        )
+        low, high = _OBSERVATION_BOUNDS[rows, 0], _OBSERVATION_BOUNDS[rows, 1]
+        #: The robot's own estimate of mu (``observe_friction_estimate``), else None.
+        self._estimator = FrictionEstimator(biped) if observe_friction_estimate else None
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._observation_low, self._observation_high = low, high
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
@@ -437,6 +459,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._episode_over = None
         self._speed_window.clear()
         snapshot = backend.snapshot()
+        if self._estimator is not None:
+            self._estimator.reset()
+            self._estimate_friction(snapshot)
         observation = self._observation(features, snapshot)
         info = self._info(features, snapshot, None, events=start.events, reason=None)
         info["impact_loss"] = start.impact_loss  # the touchdown the episode starts with
@@ -456,6 +481,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         result = self._backend.advance(self.control_period, scale * action)
         features = self._physics.features()
         snapshot = self._backend.snapshot()
+        if self._estimator is not None:
+            self._estimate_friction(snapshot)
         self._steps_walked += result.steps  # as hybrid.steps defines them
         progress = float(features.hip[0]) - self._hip_x
         self._hip_x = float(features.hip[0])
@@ -581,9 +608,27 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             qd = other.to_mujoco(chart.labelling.to_stance(qd))
         return q, qd, stance
 
+    def _estimate_friction(self, snapshot) -> None:
+        """Update the robot's friction estimate from what it measures now: the state, its
+        accelerations, the torques it applies (per motor) and which feet are down."""
+        assert self._estimator is not None
+        legs = self._physics.biped.leg_names
+        stance = snapshot.stance_leg
+        other = legs[1 - legs.index(stance)]
+        order = self._physics.biped.labellings[stance].actuator_order
+        torque = np.empty_like(snapshot.torque)
+        torque[order] = snapshot.torque
+        grounded = {
+            leg: mode != "flight"
+            for leg, mode in zip((stance, other), snapshot.foot_modes, strict=True)
+        }
+        self._estimator.update(snapshot.q, snapshot.qd, snapshot.qdd, torque, grounded)
+
     def _observation(self, features, snapshot) -> np.ndarray:
-        mu = snapshot.mu if self.observe_friction else None
-        observation = self._task.observation(self._physics, features, mu)
+        friction: tuple[float, ...] = (snapshot.mu,) if self.observe_friction else ()
+        if self._estimator is not None:
+            friction += (self._estimator.estimate,)
+        observation = self._task.observation(self._physics, features, friction)
         return np.clip(observation, self._observation_low, self._observation_high)
 
     def _info(self, features, snapshot, result, *, events, reason) -> dict[str, Any]:
@@ -614,6 +659,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "steps_walked": self._steps_walked,
             "mcot_plus": mcot,
             "termination_reason": reason,
+            **({} if self._estimator is None else {"friction_estimate": self._estimator.estimate}),
         }
 
 

@@ -94,8 +94,10 @@ class WalkingTask:
     max_pitch_rad: float = 0.6
 
     def observation(
-        self, physics: WalkerPhysics, features: Features, mu: float | None
+        self, physics: WalkerPhysics, features: Features, friction: tuple[float, ...] = ()
     ) -> np.ndarray:
+        """The observation vector (see the env's table); ``friction`` appends what the policy
+        is told of the friction (the true mu, the robot's estimate of it, both or neither)."""
         q_s, qd_s = features.q_stance, features.qd_stance
         stance_sign = 1.0 if physics.stance_leg == physics.biped.leg_names[0] else -1.0
         parts: list[Any] = [
@@ -105,8 +107,7 @@ class WalkingTask:
             qd_s[2:],
             [self.phase(physics, features), stance_sign],
         ]
-        if mu is not None:
-            parts.append([mu])
+        parts.append(friction)
         return np.concatenate(parts).astype(np.float64)
 
     def phase(self, physics: WalkerPhysics, features: Features) -> float:

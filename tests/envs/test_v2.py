@@ -135,3 +135,27 @@ def test_the_io_gain_is_the_gaits_own_unless_given():
     made = gym.make(LATEST_ENV_ID, reference_controller="io").unwrapped
     assert made.io_epsilon == made.gait.epsilon
     assert gym.make(LATEST_ENV_ID, io_epsilon=12.5).unwrapped.io_epsilon == 12.5
+
+
+def test_the_friction_estimate_is_observed_and_finds_mu_on_ice():
+    """``observe_friction_estimate`` appends the robot's own estimate after the oracle's mu, and
+    reports it in info; on ice the first slide measures mu, and the estimate stays there."""
+    made = gym.make(
+        LATEST_ENV_ID, friction=0.05, observe_friction=True, observe_friction_estimate=True
+    )
+    assert made.observation_space.shape == (17,)
+    observation, info = made.reset(seed=1)
+    assert observation[-1] == info["friction_estimate"]
+    slid = False
+    for _ in range(100):
+        observation, _, terminated, _, info = made.step(np.zeros(4))
+        slid |= "slip" in info["foot_modes"]
+        if slid:
+            assert observation[-2] == info["mu"] == pytest.approx(0.05)
+            assert info["friction_estimate"] == pytest.approx(0.05, rel=0.1)
+        if terminated:
+            break
+    assert slid
+    plain = gym.make(LATEST_ENV_ID)
+    assert plain.observation_space.shape == (15,)
+    assert "friction_estimate" not in plain.reset(seed=0)[1]
