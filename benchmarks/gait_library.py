@@ -97,7 +97,7 @@ def report(rows: list[dict]) -> str:
             if rates[mu] < WALKABLE_RATE:
                 break
             lowest = mu
-        name = Path(gait).stem
+        name = Path(gait).name.removesuffix(".json")  # (a shipped name has a dot in it)
         lines.append(f"| {name} | {controller} | " + " | ".join(entries) + f" | {lowest} |")
     return "\n".join(lines)
 

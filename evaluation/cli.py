@@ -31,6 +31,8 @@ class Preset:
 
 
 DEFAULT = Preset()
+#: The patch frictions of ``--scenario transitions`` unless ``--mu`` is given.
+TRANSITION_PATCH_MUS = (0.1, 0.07, 0.05)
 QUICK = replace(DEFAULT, seeds=2, gaits=("sticky-0.30", "slippery-0.30"))
 
 _EPILOG = """\
@@ -130,6 +132,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="the env's physics backend for every episode: hybrid (the exact stick/slip "
         "simulator, default) or mujoco (MuJoCo's soft contact)",
+    )
+    grid.add_argument(
+        "--scenario",
+        default="uniform",
+        choices=("uniform", "transitions"),
+        help="uniform: mu everywhere (default); transitions: dry ground (mu 1.0) with one "
+        "unannounced 2 m ice patch of each --mu (default 0.1, 0.07, 0.05) starting 1-3 m ahead, "
+        "reported as the walk-through rate per patch mu",
     )
     grid.add_argument(
         "--episode-seconds",
@@ -236,7 +246,10 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser):
         agents=tuple(agents),
         controllers=tuple(args.controllers or preset.controllers),
         gaits=tuple(gaits),
-        mu_grid=tuple(args.mu or preset.mu),
+        mu_grid=tuple(
+            args.mu or (TRANSITION_PATCH_MUS if args.scenario == "transitions" else preset.mu)
+        ),
+        scenario=args.scenario,
         seeds=tuple(range(args.first_seed, args.first_seed + seeds)),
         physics=args.physics,
         episode_seconds=preset.episode_seconds

@@ -16,7 +16,8 @@ from dataclasses import asdict
 from typing import Any
 
 from evaluation.results import EpisodeResult
-from evaluation.summary import ALL_GAITS, Cell, Walkable
+from evaluation.stats import median_iqr
+from evaluation.summary import ALL_GAITS, Cell, Walkable, policy_of
 from slippery_biped_env.gait.reproduction import PAPER, Reproduction
 
 __all__ = ["SUMMARY_KEYS", "SUMMARY_SCHEMA", "markdown_report", "summary_data"]
@@ -104,6 +105,30 @@ def _reasons(table: list[Cell]) -> str:
             [policy, str(episodes), *(str(falls[policy][r]) for r in fall_names)]
             + [str(faults[policy][r]) for r in fault_names]
         )
+    return _table(header, rows)
+
+
+def _transitions(results: list[EpisodeResult]) -> str:
+    """Per policy and patch mu: walk-through rate, falls, faults and MCOT+ (walked through)."""
+    groups: dict[tuple[str, float], list[EpisodeResult]] = {}
+    for result in results:
+        if not math.isnan(result.patch_start_m):
+            groups.setdefault((policy_of(result), result.mu), []).append(result)
+    rows = []
+    for (policy, mu), runs in sorted(groups.items()):
+        through = [r for r in runs if r.walked_through]
+        mcot = median_iqr(r.mcot_plus for r in through)
+        rows.append(
+            [
+                policy,
+                f"{mu:g}",
+                f"{len(through)}/{len(runs)} ({_percent(len(through) / len(runs))} %)",
+                str(sum(r.fell for r in runs)),
+                str(sum(r.faulted for r in runs)),
+                _number(mcot.median),
+            ]
+        )
+    header = ["policy", "patch mu", "walked through", "falls", "faults", "MCOT+ (median)"]
     return _table(header, rows)
 
 
@@ -225,6 +250,17 @@ def markdown_report(
         "",
         _paper_vs_sweep(table, design_mu),
     ]
+    if any(not math.isnan(r.patch_start_m) for r in results):
+        lines += [
+            "## Friction transitions: an unannounced ice patch",
+            "",
+            "Dry ground (mu = 1.0), then a 2 m patch of the column's mu starting 1-3 m ahead "
+            "(drawn per seed), then dry ground again. An episode *walks through* when it "
+            "survives, crosses the patch's far end and keeps at least half its nominal speed "
+            "over the patch. MCOT+ is over the steady window of the episodes that walked through.",
+            "",
+            _transitions(results),
+        ]
     if reproduction is not None:
         body = reproduction.markdown().split("\n", 1)[1].lstrip("\n")
         lines += [

@@ -25,6 +25,13 @@ what lets a rerun into the same folder pick up exactly the episodes still missin
 | ``mean_speed_mps`` | ``distance_m`` over the episode's duration, m/s |
 | ``mcot_plus`` | MCOT+ over the steady window (after the transient); NaN without progress there |
 | ``slip_per_step_m`` | stance-foot slip per step over the steady window, m; NaN without a step |
+| ``patch_start_m`` | the transitions scenario: where the ice patch of friction ``mu`` starts, m |
+| | from the first stance foot (it is ``evaluation.sweep.PATCH_LENGTH_M`` long, on dry ground); |
+| | NaN on uniform ground |
+| ``patch_speed_mps`` | the hip's mean speed from the patch's start to its far end, m/s; NaN if |
+| | it did not get there |
+| ``walked_through`` | survived, crossed the patch's far end, and kept at least half the |
+| | nominal speed over the patch (false on uniform ground) |
 | ``wall_time_s`` | wall-clock seconds the episode took (the only column that varies run to run) |
 """
 
@@ -81,7 +88,10 @@ class EpisodeResult:
     mean_speed_mps: float
     mcot_plus: float
     slip_per_step_m: float
-    wall_time_s: float
+    patch_start_m: float = math.nan
+    patch_speed_mps: float = math.nan
+    walked_through: bool = False
+    wall_time_s: float = math.nan
 
     @property
     def key(self) -> tuple[str, str, str, float, int]:

@@ -131,9 +131,15 @@ def run_episode(
     gait = base.gait
     mass_kg, gravity = gait.analysis["total_mass_kg"], gait.analysis["gravity_mps2"]
 
+    patch = spec.patch
+    patch_times: list[float] = []  # s: when the hip reached the patch's start, then its end
+
     def row(reason: str, steps: int, distance: float, mcot: float, slip: float) -> EpisodeResult:
         survived = reason == TIME_LIMIT
         speed = distance / (steps * period) if steps else math.nan
+        patch_speed = math.nan
+        if patch is not None and len(patch_times) == 2:
+            patch_speed = (patch[1] - patch[0]) / max(patch_times[1] - patch_times[0], period)
         return EpisodeResult(
             agent=spec.agent,
             controller=spec.controller,
@@ -151,11 +157,14 @@ def run_episode(
             mcot_plus=mcot,
             slip_per_step_m=slip,
             wall_time_s=time.perf_counter() - started,
+            patch_start_m=math.nan if patch is None else patch[0],
+            patch_speed_mps=patch_speed,
+            walked_through=survived and walks(True, patch_speed, spec.speed_mps),
         )
 
     walked_steps = 0
     try:
-        observation, info = env.reset(seed=spec.seed, options={"friction": spec.mu})
+        observation, info = env.reset(seed=spec.seed, options={"friction": spec.reset_mu})
     except NoConsistentStart:  # the env found no start consistent with this friction
         return row(NO_CONSISTENT_START, 0, 0.0, math.nan, math.nan)
     if info["mu"] != spec.mu and not dict(spec.env_kwargs).get("friction_patches"):
@@ -180,6 +189,9 @@ def run_episode(
                 break
             steps += 1
             walked_steps = info["steps_walked"]
+            edge = None if patch is None or len(patch_times) == 2 else patch[len(patch_times)]
+            if edge is not None and info["x_position"] >= edge:  # the patch's start, then end
+                patch_times.append(steps * period)
             if steps > transient_steps:
                 steady_work_j += info["positive_work"]
             elif steps == transient_steps:

@@ -5,6 +5,14 @@ rerun knows what is missing); :meth:`Sweep.episodes` expands it against the reso
 references run every gait of their family in the sweep under every controller of the sweep;
 each shipped agent runs its own gait and controller, the ones it was trained with. Every episode
 has the same friction grid and seeds.
+
+Two scenarios say what the friction of an episode means:
+
+* ``uniform`` (the default): mu everywhere;
+* ``transitions``: an unannounced change of surface. Dry ground (mu = 1.0) with one ice patch of
+  the grid's mu, :data:`PATCH_LENGTH_M` long, starting at a distance from the first stance foot
+  drawn per seed from :data:`PATCH_START_RANGE_M` (the same for every policy), then dry ground
+  again.
 """
 
 from __future__ import annotations
@@ -13,12 +21,37 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numpy as np
+
 from evaluation.policies import REFERENCE_CONTROLLERS, Candidate
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.backend import BACKENDS
 from slippery_biped_env.gait.library import load_gait
 
-__all__ = ["EpisodeSpec", "Sweep", "frozen_kwargs"]
+__all__ = [
+    "PATCH_LENGTH_M",
+    "PATCH_START_RANGE_M",
+    "SCENARIOS",
+    "TRANSITION_GROUND_MU",
+    "EpisodeSpec",
+    "Sweep",
+    "frozen_kwargs",
+    "patch_start_m",
+]
+
+#: What an episode's friction means (see the module docstring).
+SCENARIOS = ("uniform", "transitions")
+#: The transitions scenario: the ground around the patch, the patch's length and the range of
+#: its start (m from the first stance foot).
+TRANSITION_GROUND_MU = 1.0
+PATCH_LENGTH_M = 2.0
+PATCH_START_RANGE_M = (1.0, 3.0)
+
+
+def patch_start_m(seed: int) -> float:
+    """Where the ice patch of the transitions episode with this seed starts, m (drawn from a
+    generator of its own, so every policy meets the same patch)."""
+    return float(np.random.default_rng([seed, 2718]).uniform(*PATCH_START_RANGE_M))
 
 
 def frozen_kwargs(kwargs: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
@@ -44,6 +77,21 @@ class EpisodeSpec:
     speed_mps: float  # the gait's nominal speed
     env_kwargs: tuple[tuple[str, Any], ...]  # gym.make keyword arguments, less friction
     env_id: str = LATEST_ENV_ID
+    #: The friction around the episode's patch (the transitions scenario); None: mu everywhere.
+    ground_mu: float | None = None
+
+    @property
+    def reset_mu(self) -> float:
+        """The friction the env is reset with (the ground's; a patch is in ``env_kwargs``)."""
+        return self.mu if self.ground_mu is None else self.ground_mu
+
+    @property
+    def patch(self) -> tuple[float, float] | None:
+        """(start, end) of the episode's patch, m, or None."""
+        patches = dict(self.env_kwargs).get("friction_patches")
+        if self.ground_mu is None or not patches:
+            return None
+        return float(patches[0][0]), float(patches[0][1])
 
     @property
     def key(self) -> tuple[str, str, str, float, int]:
@@ -77,6 +125,8 @@ class Sweep:
     transient_seconds: float = 5.0
     #: the env's ``physics`` argument for every episode (a name of ``envs.backend.BACKENDS``)
     physics: str = "hybrid"
+    #: what an episode's friction means: a name of :data:`SCENARIOS`
+    scenario: str = "uniform"
 
     def __post_init__(self) -> None:
         if not self.agents:
@@ -92,6 +142,11 @@ class Sweep:
                     f"--controllers: unknown controller {controller!r}: "
                     f"choose from {', '.join(REFERENCE_CONTROLLERS)}"
                 )
+        if self.scenario not in SCENARIOS:
+            raise ValueError(
+                f"--scenario: unknown scenario {self.scenario!r}: choose from "
+                f"{', '.join(SCENARIOS)}"
+            )
         if self.physics not in BACKENDS:
             raise ValueError(
                 f"--physics: unknown backend {self.physics!r}: choose from {', '.join(BACKENDS)}"
@@ -161,8 +216,9 @@ class Sweep:
                 mu,
                 seed,
                 speed,
-                frozen_kwargs({**kwargs, "physics": self.physics}),
+                frozen_kwargs({**kwargs, **self._ground(mu, seed), "physics": self.physics}),
                 env_id,
+                ground_mu=None if self.scenario == "uniform" else TRANSITION_GROUND_MU,
             )
             for agent, controller, gait, speed, kwargs, env_id in runs
             for mu in self.mu_grid
@@ -172,6 +228,13 @@ class Sweep:
         if len(set(keys)) != len(keys):
             raise ValueError("two episodes of the sweep share agent, controller, gait, mu and seed")
         return sorted(specs, key=lambda s: s.key)
+
+    def _ground(self, mu: float, seed: int) -> dict[str, Any]:
+        """The env keyword arguments that lay out the episode's ground (none when uniform)."""
+        if self.scenario == "uniform":
+            return {}
+        start = patch_start_m(seed)
+        return {"friction_patches": ((start, start + PATCH_LENGTH_M, mu),)}
 
     def to_dict(self) -> dict[str, Any]:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}

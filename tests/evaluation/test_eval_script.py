@@ -230,3 +230,36 @@ def test_video_and_datasets_from_the_command_line(tmp_path):
     assert datasets == ["slippery-0p30-pd-v0", "sticky-0p30-pd-v0"]
     report = (out / "report.md").read_text()
     assert "video.mp4" in report and "slippery-biped/reference/sticky-0p30-pd-v0" in report
+
+
+def test_the_transitions_scenario_runs_in_quick_form(tmp_path):
+    """``--scenario transitions --quick``, cut to one reference and one patch mu: the ice patch
+    lies in the episode's env, results record where it started and whether the episode walked
+    through it, and the report has the transitions table."""
+    out = tmp_path / "run"
+    result = run_eval(
+        "--quick",
+        "--scenario",
+        "transitions",
+        "--agents",
+        "reference-slippery",
+        "--controllers",
+        "io",
+        "--mu",
+        "0.1",
+        "--seeds",
+        "1",
+        "--episode-seconds",
+        "14",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
+    assert result.returncode == 0, result.stderr
+    (row,) = read_results(out / "results.csv")
+    assert row.mu == 0.1 and 1.0 <= row.patch_start_m <= 3.0
+    assert json.loads((out / "sweep.json").read_text())["scenario"] == "transitions"
+    crossed = row.patch_speed_mps == row.patch_speed_mps  # (not NaN: it got across)
+    assert row.walked_through == (row.survived and crossed and row.patch_speed_mps >= 0.15)
+    report = (out / "report.md").read_text()
+    assert "## Friction transitions" in report and "reference-slippery/io" in report

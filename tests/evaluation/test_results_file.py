@@ -32,6 +32,9 @@ ISSUE_COLUMNS = (  # the columns the results table promises, in order
     "mean_speed_mps",
     "mcot_plus",
     "slip_per_step_m",
+    "patch_start_m",
+    "patch_speed_mps",
+    "walked_through",
     "wall_time_s",
 )
 
@@ -53,6 +56,9 @@ def _result(seed: int, mcot: float) -> EpisodeResult:
         -0.01,
         mcot,
         float("nan"),
+        1.5,
+        0.21,
+        True,
         0.25,
     )
 
@@ -77,7 +83,7 @@ def test_round_trip_is_exact_sorted_and_keeps_nan(tmp_path):
     [
         ("agent,controller\n", "header"),
         (",".join(ISSUE_COLUMNS) + "\nreference-sticky,io\n", "values"),
-        (",".join(ISSUE_COLUMNS) + "\n" + ",".join(["x"] * 16) + "\n", "line 2"),
+        (",".join(ISSUE_COLUMNS) + "\n" + ",".join(["x"] * len(ISSUE_COLUMNS)) + "\n", "line 2"),
     ],
 )
 def test_a_damaged_file_is_refused_with_its_line(tmp_path, text, problem):
