@@ -1,0 +1,22 @@
+"""Every Python code block of the README runs as written (a reader copies them)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), re.DOTALL)
+
+
+def test_the_readme_has_python_to_run():
+    assert BLOCKS
+
+
+@pytest.mark.filterwarnings("ignore:.*is out of date")  # (the shipped agents' env is v1)
+@pytest.mark.parametrize("index", range(len(BLOCKS)))
+def test_a_readme_code_block_runs(index, capsys):
+    exec(compile(BLOCKS[index], f"README.md block {index + 1}", "exec"), {"__name__": "readme"})
+    assert capsys.readouterr().out  # (every block shows its result)
