@@ -102,7 +102,7 @@ def _plot(curves: dict[str, list[tuple[int, float]]], path: Path) -> None:
                 axis.plot(steps, values, label=label)
         axis.set_title(title)
         axis.grid(alpha=0.3)
-        if len(tags) > 1:
+        if len(tags) > 1 and axis.get_legend_handles_labels()[1]:  # (a panel may have no data)
             axis.legend(fontsize=7)
     for axis in axes[-1]:
         axis.set_xlabel("env steps")

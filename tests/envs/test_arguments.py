@@ -8,7 +8,7 @@ import pytest
 from gymnasium.error import ResetNeeded
 
 import slippery_biped_env  # noqa: F401  (registers the env)
-from slippery_biped_env.envs import ENV_ID, arguments
+from slippery_biped_env.envs import LATEST_ENV_ID, arguments
 from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.hybrid import FAULT_REASONS
@@ -59,12 +59,12 @@ REFUSED = [
 @pytest.mark.parametrize(("kwargs", "error", "message"), REFUSED)
 def test_bad_arguments_are_refused_by_name(kwargs, error, message):
     with pytest.raises(error, match=message):
-        gym.make(ENV_ID, **kwargs)
+        gym.make(LATEST_ENV_ID, **kwargs)
 
 
 def test_numpy_forms_of_good_arguments_are_taken_as_their_values():
     env = gym.make(
-        ENV_ID,
+        LATEST_ENV_ID,
         friction=np.array(0.4),
         friction_patches=np.array([[0.3, 0.6, 0.2], [1.0, 1.5, 5.0]]),
         pd_gains=np.array([600.0, 40.0]),
@@ -97,7 +97,7 @@ def test_the_documented_gain_bounds_are_the_checked_ones():
     ],
 )
 def test_a_terminated_episode_must_be_reset_before_stepping_again(kwargs):
-    env = gym.make(ENV_ID, **kwargs)
+    env = gym.make(LATEST_ENV_ID, **kwargs)
     with pytest.raises(ResetNeeded):
         env.unwrapped.step(np.zeros(4))  # the bare env enforces the order too
     env.reset(seed=0)

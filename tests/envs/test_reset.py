@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 import slippery_biped_env  # noqa: F401  (registers the env)
+from slippery_biped_env.envs import LATEST_ENV_ID
 
 
 @pytest.mark.parametrize("noise", [0.05, 0.1])
 def test_a_hundred_noisy_resets_never_raise(noise):
-    env = gym.make("SlipperyBiped-v0", reset_noise_scale=noise)
+    env = gym.make(LATEST_ENV_ID, reset_noise_scale=noise)
     starts = []
     for seed in range(100):
         observation, info = env.reset(seed=seed)
@@ -26,7 +27,7 @@ def test_a_hundred_noisy_resets_never_raise(noise):
 def test_friction_distribution_puts_its_share_of_episodes_below_the_geometric_mean(distribution):
     """Log-uniform draws put half the episodes below sqrt(low high); uniform ones put fewer (for
     [0.05, 1]: (0.224 - 0.05) / 0.95 = 18 %). 400 draws separate the two by over 8 sigma."""
-    env = gym.make("SlipperyBiped-v0", friction=(0.05, 1.0), friction_distribution=distribution)
+    env = gym.make(LATEST_ENV_ID, friction=(0.05, 1.0), friction_distribution=distribution)
     unwrapped = env.unwrapped
     unwrapped.reset(seed=0)
     draws = np.array([unwrapped._draw_friction(0.05, 1.0) for _ in range(400)])
@@ -41,4 +42,4 @@ def test_friction_distribution_puts_its_share_of_episodes_below_the_geometric_me
 
 def test_an_unknown_friction_distribution_is_refused_by_name():
     with pytest.raises(ValueError, match="friction_distribution must be 'uniform' or 'log-unif"):
-        gym.make("SlipperyBiped-v0", friction_distribution="normal")
+        gym.make(LATEST_ENV_ID, friction_distribution="normal")
