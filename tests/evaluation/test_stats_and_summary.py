@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from scipy.stats import trim_mean
 
 from evaluation.results import TIME_LIMIT, EpisodeResult
-from evaluation.stats import median_iqr, wilson_interval
+from evaluation.stats import (
+    interquartile_mean,
+    median_iqr,
+    stratified_bootstrap_interval,
+    wilson_interval,
+)
 from evaluation.summary import ALL_GAITS, cells, lowest_walkable
 
 
@@ -74,3 +81,26 @@ def test_lowest_walkable_mu_needs_every_higher_friction_to_walk():
     assert entry.every == 1.0
     nowhere = lowest_walkable(cells([_row(1.0, 0, walked=False)]))
     assert nowhere[0].half is None and nowhere[0].every is None
+
+
+def test_the_interquartile_mean_is_scipys_trimmed_mean_and_ignores_one_broken_seed():
+    scores = np.array([[0.9, 0.8], [0.85, 0.75], [0.0, 0.8], [0.95, 0.7]])  # seed 2 failed one task
+    assert interquartile_mean(scores) == pytest.approx(trim_mean(scores.ravel(), 0.25))
+    assert interquartile_mean(np.arange(1.0, 9.0)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
+    assert interquartile_mean(scores) > scores.mean()  # the broken seed is cut off
+    with pytest.raises(ValueError, match="finite"):
+        interquartile_mean(np.array([0.5, np.nan]))
+
+
+def test_the_bootstrap_is_stratified_by_task():
+    """Two tasks that always score 0 and 1: every stratified resample keeps half of each, so the
+    IQM is 0.5 in each one and the interval collapses. A resample pooled across tasks would not."""
+    scores = np.column_stack([np.zeros(5), np.ones(5)])
+    assert stratified_bootstrap_interval(scores, repetitions=200) == (0.5, 0.5, 0.5)
+    rng = np.random.default_rng(1)
+    noisy = rng.uniform(0, 1, (5, 3))
+    iqm, low, high = stratified_bootstrap_interval(noisy, repetitions=500, seed=3)
+    assert low < iqm < high
+    assert stratified_bootstrap_interval(noisy, repetitions=500, seed=3) == (iqm, low, high)
+    with pytest.raises(ValueError, match="runs x tasks"):
+        stratified_bootstrap_interval(np.ones(4))
