@@ -8,17 +8,18 @@ from __future__ import annotations
 
 import math
 import signal
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal
 
 import gymnasium as gym
+import numpy as np
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
 from slippery_biped_env.envs.task import FALL_REASONS
 
-__all__ = ["SUMMARY_KEY", "EpisodeSummary", "episode_outcome", "make_vec_env"]
+__all__ = ["SUMMARY_KEY", "EpisodeSummary", "FrictionBands", "episode_outcome", "make_vec_env"]
 
 #: The ``info`` key under which :class:`EpisodeSummary` reports a finished episode.
 SUMMARY_KEY = "episode_summary"
@@ -30,6 +31,57 @@ def episode_outcome(termination_reason: str | None) -> str:
     if termination_reason is None:
         return "time_limit"
     return "fall" if termination_reason in FALL_REASONS else "fault"
+
+
+class FrictionBands(gym.Wrapper):
+    """Draws each episode's mu from friction bands held at fixed shares of the episodes.
+
+    Training on mu drawn from one range gives the low-friction edge, where the agent has the most
+    to learn, the smallest share of the episodes, and a policy forgets what it learnt there while
+    it refines dry-ground walking. Here each reset first picks a band ``(low, high, share)`` with
+    probability ``share``, then mu log-uniformly inside it, and resets the env with it
+    (``options={"friction": mu}``; an explicit friction in the reset's options wins). The band of
+    the episode is ``info["friction_band"]`` (its index), for logging.
+    """
+
+    def __init__(self, env: gym.Env, bands: Sequence[tuple[float, float, float]]):
+        super().__init__(env)
+        if not bands:
+            raise ValueError("FrictionBands needs at least one (low, high, share) band")
+        checked = []
+        for band in bands:
+            if len(band) != 3:
+                raise ValueError(f"a friction band is (low, high, share), not {band!r}")
+            low, high, share = (float(v) for v in band)
+            if not (0 < low < high and math.isfinite(high)):
+                raise ValueError(f"a friction band needs 0 < low < high, not {band!r}")
+            if not (share > 0 and math.isfinite(share)):
+                raise ValueError(f"a friction band's share must be positive, not {band!r}")
+            checked.append((low, high, share))
+        total = sum(share for *_, share in checked)
+        if abs(total - 1.0) > 1e-9:
+            raise ValueError(f"the friction bands' shares must sum to 1, not {total:g}")
+        self.bands = tuple(checked)
+        self._shares = np.array([share for *_, share in checked])
+        self._band = 0
+        self._generator = np.random.default_rng()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        if seed is not None:  # (a stream of its own, from the same seed as the env's)
+            self._generator = np.random.default_rng([seed, 31337])
+        generator = self._generator
+        self._band = int(generator.choice(len(self.bands), p=self._shares))
+        low, high, _ = self.bands[self._band]
+        options.setdefault("friction", float(np.exp(generator.uniform(np.log(low), np.log(high)))))
+        observation, info = self.env.reset(seed=seed, options=options)
+        info["friction_band"] = self._band
+        return observation, info
+
+    def step(self, action: Any):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        info["friction_band"] = self._band
+        return observation, reward, terminated, truncated, info
 
 
 class EpisodeSummary(gym.Wrapper):
