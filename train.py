@@ -38,7 +38,7 @@ from agents.callbacks import WalkingMetricsCallback
 from agents.cards import write_card
 from agents.checkpoints import SHIPPED_DIR, export_policy
 from agents.curves import export_learning_curves
-from agents.envs import make_vec_env
+from agents.envs import FrictionBands, make_vec_env
 from agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
 from agents.warm_start import clone_into, expert_rollouts
 from slippery_biped_env.envs import LATEST_ENV_ID
@@ -60,6 +60,11 @@ class Args:
     """range of the friction coefficient mu, drawn per episode (low high)"""
     friction_distribution: Literal["uniform", "log-uniform"] = "uniform"
     """how mu is drawn from --friction: uniformly, or uniformly in log mu (more low-mu episodes)"""
+    friction_bands: str = ""
+    """instead of --friction's range, hold friction bands at fixed shares of the episodes, as a
+    JSON list of [low, high, share] (shares summing to 1; mu log-uniform inside a band), e.g.
+    '[[0.05, 0.1, 0.4], [0.1, 0.3, 0.3], [0.3, 1.0, 0.3]]' keeps 40 % of the episodes at the
+    low-friction edge (agents.envs.FrictionBands); each episode's band is in its summary"""
     warm_start: Literal["none", "io"] = "none"
     """kick-start a residual agent by cloning this reference controller's residual over the env's
     own (agents.warm_start): 'io' makes a PD-residual agent start out walking like IO does"""
@@ -110,6 +115,7 @@ def resolve(args: Args) -> dict[str, Any]:
     low, high = args.friction
     if not 0 < low <= high:
         raise ValueError(f"--friction needs 0 < low <= high, not {args.friction}")
+    bands = _friction_bands(args.friction_bands)
     if args.warm_start != "none" and args.action_mode != "residual":
         raise ValueError("--warm-start clones a residual: it needs --action-mode residual")
     if args.warm_start != "none" and args.warm_start_steps < 1:
@@ -136,6 +142,7 @@ def resolve(args: Args) -> dict[str, Any]:
             "action_mode": args.action_mode,
             **extra,
         },
+        "friction_bands": bands,
         "total_timesteps": total,
         "n_envs": n_envs,
         "steps_per_rollout": rollout,
@@ -160,6 +167,20 @@ def resolve(args: Args) -> dict[str, Any]:
         },
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()},
     }
+
+
+def _friction_bands(text: str) -> list[list[float]] | None:
+    """--friction-bands, checked as FrictionBands checks it (None: not given)."""
+    if not text:
+        return None
+    try:
+        bands = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"--friction-bands must be a JSON list: {error}") from None
+    if not isinstance(bands, list) or not all(isinstance(band, list) for band in bands):
+        raise ValueError(f"--friction-bands must be a list of [low, high, share], not {text!r}")
+    FrictionBands.check(bands)
+    return bands
 
 
 def _json_object(text: str, flag: str) -> dict[str, Any]:
@@ -249,6 +270,7 @@ def main(args: Args) -> int:
         vec_env=config["vec_env"],
         normalize_reward=config["normalize_reward"],
         gamma=config["hyperparameters"]["gamma"],
+        friction_bands=config.get("friction_bands"),
     )
     checkpoints = RunCheckpoints(run_dir / "checkpoints")
     tensorboard = run_dir / "tb"

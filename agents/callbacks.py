@@ -70,6 +70,10 @@ class WalkingMetricsCallback(BaseCallback):
         logger.record_mean(f"walking_by_mu/walk_rate_{band}", float(summary["walking"]))
         if math.isfinite(float(summary["speed_mps"])):
             logger.record_mean(f"walking_by_mu/speed_mps_{band}", float(summary["speed_mps"]))
+        if "friction_band" in summary:  # (FrictionBands: the share each band actually got)
+            for index in range(int(summary["friction_band_count"])):
+                share = float(index == summary["friction_band"])
+                logger.record_mean(f"friction_bands/share_{index}", share)
         reason = summary["termination_reason"] or "time_limit"
         self.termination_counts[reason] += 1
         self._window[reason] += 1

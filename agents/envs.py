@@ -41,11 +41,20 @@ class FrictionBands(gym.Wrapper):
     it refines dry-ground walking. Here each reset first picks a band ``(low, high, share)`` with
     probability ``share``, then mu log-uniformly inside it, and resets the env with it
     (``options={"friction": mu}``; an explicit friction in the reset's options wins). The band of
-    the episode is ``info["friction_band"]`` (its index), for logging.
+    the episode is ``info["friction_band"]`` (its index, of ``info["friction_band_count"]``), for
+    logging: training logs the share each band got as ``friction_bands/share_<index>``.
     """
 
-    def __init__(self, env: gym.Env, bands: Sequence[tuple[float, float, float]]):
+    def __init__(self, env: gym.Env, bands: Sequence[Sequence[float]]):
         super().__init__(env)
+        self.bands = self.check(bands)
+        self._shares = np.array([share for *_, share in self.bands])
+        self._band = 0
+        self._generator = np.random.default_rng()
+
+    @staticmethod
+    def check(bands: Sequence[Sequence[float]]) -> tuple[tuple[float, float, float], ...]:
+        """The bands as floats, or a ValueError that names what is wrong with them."""
         if not bands:
             raise ValueError("FrictionBands needs at least one (low, high, share) band")
         checked = []
@@ -61,10 +70,7 @@ class FrictionBands(gym.Wrapper):
         total = sum(share for *_, share in checked)
         if abs(total - 1.0) > 1e-9:
             raise ValueError(f"the friction bands' shares must sum to 1, not {total:g}")
-        self.bands = tuple(checked)
-        self._shares = np.array([share for *_, share in checked])
-        self._band = 0
-        self._generator = np.random.default_rng()
+        return tuple(checked)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         options = dict(options or {})
@@ -75,12 +81,12 @@ class FrictionBands(gym.Wrapper):
         low, high, _ = self.bands[self._band]
         options.setdefault("friction", float(np.exp(generator.uniform(np.log(low), np.log(high)))))
         observation, info = self.env.reset(seed=seed, options=options)
-        info["friction_band"] = self._band
+        info["friction_band"], info["friction_band_count"] = self._band, len(self.bands)
         return observation, info
 
     def step(self, action: Any):
         observation, reward, terminated, truncated, info = self.env.step(action)
-        info["friction_band"] = self._band
+        info["friction_band"], info["friction_band_count"] = self._band, len(self.bands)
         return observation, reward, terminated, truncated, info
 
 
@@ -91,7 +97,8 @@ class EpisodeSummary(gym.Wrapper):
     :func:`episode_outcome`), ``walking`` (survived with a mean speed of at least half the gait's
     nominal speed), ``duration_s``, ``distance_m`` (hip, from the reset), ``speed_mps``,
     ``mcot_plus`` (the whole episode; NaN without forward progress), ``steps_walked``,
-    ``slip_per_step_m`` (NaN before the first step) and ``mu`` (under the first stance foot).
+    ``slip_per_step_m`` (NaN before the first step) and ``mu`` (under the first stance foot);
+    under :class:`FrictionBands`, also ``friction_band`` and ``friction_band_count``.
     """
 
     def __init__(self, env: gym.Env):
@@ -110,7 +117,11 @@ class EpisodeSummary(gym.Wrapper):
         observation, reward, terminated, truncated, info = self.env.step(action)
         self._steps += 1
         if terminated or truncated:
-            info = {**info, SUMMARY_KEY: self._summary(info, terminated)}
+            summary = self._summary(info, terminated)
+            if "friction_band" in info:
+                summary["friction_band"] = info["friction_band"]
+                summary["friction_band_count"] = info["friction_band_count"]
+            info = {**info, SUMMARY_KEY: summary}
         return observation, reward, terminated, truncated, info
 
     def _summary(self, info: dict[str, Any], terminated: bool) -> dict[str, Any]:
@@ -134,14 +145,20 @@ class EpisodeSummary(gym.Wrapper):
 
 
 def _env_factory(
-    env_id: str, env_kwargs: Mapping[str, Any], in_worker: bool
+    env_id: str,
+    env_kwargs: Mapping[str, Any],
+    in_worker: bool,
+    friction_bands: Sequence[Sequence[float]] | None = None,
 ) -> Callable[[], gym.Env]:
     def make() -> gym.Env:
         # Ctrl-C reaches every process of the terminal's group; only the trainer may act on it
         # (it checkpoints first), so worker processes ignore it.
         if in_worker:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-        return Monitor(EpisodeSummary(gym.make(env_id, **env_kwargs)))
+        env = gym.make(env_id, **env_kwargs)
+        if friction_bands:
+            env = FrictionBands(env, friction_bands)
+        return Monitor(EpisodeSummary(env))
 
     return make
 
@@ -155,16 +172,21 @@ def make_vec_env(
     normalize_reward: bool = False,
     gamma: float = 0.99,
     clip_obs: float = 10.0,
+    friction_bands: Sequence[Sequence[float]] | None = None,
 ) -> VecNormalize:
     """``n_envs`` copies of ``gym.make(env_id, **env_kwargs)``, each with an
     :class:`EpisodeSummary` and SB3's ``Monitor``, stepped in this process (``"dummy"``) or in
     worker processes (``"subproc"``), under a ``VecNormalize`` that normalises observations (and
-    rewards, if asked, by the running std of the ``gamma``-discounted return)."""
+    rewards, if asked, by the running std of the ``gamma``-discounted return). With
+    ``friction_bands``, each env draws its episodes' mu through :class:`FrictionBands`."""
     if n_envs < 1:
         raise ValueError(f"n_envs must be at least 1, not {n_envs}")
     if vec_env not in ("dummy", "subproc"):
         raise ValueError(f"vec_env must be 'dummy' or 'subproc', not {vec_env!r}")
-    factories = [_env_factory(env_id, env_kwargs, vec_env == "subproc") for _ in range(n_envs)]
+    factories = [
+        _env_factory(env_id, env_kwargs, vec_env == "subproc", friction_bands)
+        for _ in range(n_envs)
+    ]
     envs: VecEnv = DummyVecEnv(factories) if vec_env == "dummy" else SubprocVecEnv(factories)
     return VecNormalize(
         envs, norm_obs=True, norm_reward=normalize_reward, clip_obs=clip_obs, gamma=gamma

@@ -56,3 +56,23 @@ def test_a_seed_gives_the_same_draw_and_an_explicit_friction_wins(env):
 def test_bad_bands_are_named(bands, match):
     with pytest.raises(ValueError, match=match):
         FrictionBands(gym.make(LATEST_ENV_ID), bands)
+
+
+def test_training_envs_draw_from_the_bands_and_summarise_the_band():
+    """train.py's --friction-bands reaches every env of the vector (make_vec_env), and each
+    finished episode's summary names its band for the TensorBoard shares."""
+    from agents.envs import SUMMARY_KEY, make_vec_env
+
+    kwargs = {"friction": [0.05, 1.0], "max_episode_steps": 20}  # (episodes of 0.2 s)
+    venv = make_vec_env(LATEST_ENV_ID, kwargs, 2, friction_bands=BANDS)
+    venv.seed(3)
+    venv.reset()
+    summaries = []
+    for _ in range(60):
+        *_, infos = venv.step(np.zeros((2, 4)))
+        summaries += [info[SUMMARY_KEY] for info in infos if SUMMARY_KEY in info]
+    venv.close()
+    assert len(summaries) >= 4
+    for summary in summaries:
+        low, high, _ = BANDS[summary["friction_band"]]
+        assert low <= summary["mu"] <= high and summary["friction_band_count"] == 3

@@ -181,6 +181,8 @@ def test_bad_arguments_are_named_before_any_work(tmp_path):
     rejects("--hyperparameters must be a JSON object", hyperparameters="[1]")
     rejects("--env-kwargs must be a JSON object", env_kwargs="{oops")
     rejects("--checkpoint-every", checkpoint_every=0)
+    rejects("--friction-bands must be a JSON list", friction_bands="[[0.05, 0.1")
+    rejects("sum to 1", friction_bands="[[0.05, 0.1, 0.5]]")
     rejects("--torch-threads", torch_threads=0)
     rejects("--resume needs a --run-dir", resume=True)
     (tmp_path / "new").mkdir()
