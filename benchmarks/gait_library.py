@@ -10,6 +10,10 @@ and MCOT+ of the walking runs.
 
 Each episode is one line of the JSONL ``--output`` (resumable: a rerun skips what is there, and
 Ctrl-C loses at most the episode in progress); ``--report`` prints the table from the file alone.
+``--index PATH`` also writes the library index: per gait, controller and mu, the walk rate and
+the median speed and MCOT+ of the walking runs, with the package version, env id and reference
+rate they were measured with (figures of a simulator version, kept next to the gait files rather
+than inside them).
 
 Run: ``PYTHONPATH=. python benchmarks/gait_library.py GAIT [GAIT ...] [--seeds 20]
 [--seconds 30] [--output lib.jsonl]``.
@@ -27,8 +31,8 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-import slippery_biped_env  # noqa: F401  (registers the envs)
-from slippery_biped_env.envs import LATEST_ENV_ID
+import slippery_biped_env  # (registers the envs)
+from slippery_biped_env.envs import DEFAULT_REFERENCE_RATE_HZ, LATEST_ENV_ID
 from slippery_biped_env.gait import load_gait
 from slippery_biped_env.metrics import walks
 
@@ -102,6 +106,43 @@ def report(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def index(rows: list[dict]) -> dict:
+    """The library index of these episodes (see the module docstring)."""
+    cells: dict[str, dict[str, dict[str, list[dict]]]] = defaultdict(
+        lambda: defaultdict(lambda: defaultdict(list))
+    )
+    for row in rows:
+        name = Path(row["gait"]).name.removesuffix(".json")
+        cells[name][row["controller"]][f"{row['mu']:g}"].append(row)
+
+    def figures(runs: list[dict]) -> dict:
+        walking = [r for r in runs if r["walks"]]
+
+        def median(key: str) -> float | None:  # (None: no walking run with a finite value)
+            values = [r[key] for r in walking if r[key] is not None and math.isfinite(r[key])]
+            return float(np.median(values)) if values else None
+
+        return {
+            "episodes": len(runs),
+            "walk_rate": len(walking) / len(runs),
+            "speed_mps": median("speed_mps"),
+            "mcot_plus": median("mcot_plus"),
+        }
+
+    return {
+        "version": slippery_biped_env.__version__,
+        "env_id": LATEST_ENV_ID,
+        "reference_rate_hz": DEFAULT_REFERENCE_RATE_HZ,
+        "gaits": {
+            gait: {
+                controller: {mu: figures(runs) for mu, runs in sorted(by_mu.items())}
+                for controller, by_mu in sorted(by_controller.items())
+            }
+            for gait, by_controller in sorted(cells.items())
+        },
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("gaits", nargs="*", help="gait files or shipped names")
@@ -111,6 +152,7 @@ def main() -> None:
     parser.add_argument("--controllers", default=",".join(CONTROLLERS))
     parser.add_argument("--output", type=Path, default=Path("gait_library.jsonl"))
     parser.add_argument("--report", action="store_true", help="print the table from --output")
+    parser.add_argument("--index", type=Path, help="also write the library index (JSON) here")
     args = parser.parse_args()
     done = []
     if args.output.exists():
@@ -132,6 +174,8 @@ def main() -> None:
                 output.flush()
                 done.append(row)
     print(report(done))
+    if args.index is not None:
+        args.index.write_text(json.dumps(index(done), indent=1) + "\n")
 
 
 if __name__ == "__main__":
