@@ -57,10 +57,6 @@ class Spread:
     q3: float
     count: int
 
-    @property
-    def iqr(self) -> float:
-        return self.q3 - self.q1
-
 
 def median_iqr(values: Iterable[float]) -> Spread:
     """Median, first and third quartile (linear interpolation) of the finite values; NaN if none."""

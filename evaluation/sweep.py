@@ -103,10 +103,6 @@ class EpisodeSpec:
         """Episodes of one config differ only by seed: one chunk of work."""
         return (self.agent, self.mu, self.env_id, self.env_kwargs)
 
-    def make_kwargs(self) -> dict[str, Any]:
-        """``gym.make`` keyword arguments of an env fixed to this episode's friction."""
-        return {**dict(self.env_kwargs), "friction": self.mu}
-
 
 @dataclass(frozen=True)
 class Sweep:

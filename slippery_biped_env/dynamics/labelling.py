@@ -60,9 +60,6 @@ class StanceLabelling:
         out[..., self.actuator_order] = torque_stance
         return out
 
-    def torques_to_stance(self, torque_mujoco: np.ndarray) -> np.ndarray:
-        return np.asarray(torque_mujoco)[..., self.actuator_order]
-
     def permutation_matrix(self) -> np.ndarray:
         """P with ``q_stance = P q_mujoco`` (so ``D_stance = P D P^T``)."""
         n = len(self.dof_order)

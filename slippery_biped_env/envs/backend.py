@@ -7,7 +7,7 @@ small value types, and the env never sees which one ran:
 * :meth:`PhysicsBackend.start_at_touchdown`: begin an episode at the instant the swing foot lands;
 * :meth:`PhysicsBackend.advance`: one control period with a held (residual) input;
 * :meth:`PhysicsBackend.snapshot`: what the env reports about the current state;
-* a :class:`StepReport` from both of the latter: touchdowns, steps, work terms and the termination.
+* a :class:`StepReport` from both of the latter: events, steps, work terms and the termination.
 
 Events stay backend-specific: the report carries them as ``{"time", "edge"}`` records whose edge
 names are the backend's own (the hybrid simulator's graph edges, MuJoCo's contact changes).
@@ -59,7 +59,6 @@ class StepReport:
     """What happened over one :meth:`~PhysicsBackend.advance` (or at the start)."""
 
     events: list[dict[str, Any]] = field(default_factory=list)  # {"time": s, "edge": name}
-    touchdowns: int = 0  # feet that landed
     steps: int = 0  # touchdowns that made the other foot the stance foot
     motor_work: float = 0.0  # J
     positive_work: float = 0.0  # J

@@ -101,10 +101,8 @@ class HybridBackend:
         self._steps.last_step_time = state["last_step"]
 
     def _report(self, events: list[Event]) -> StepReport:
-        impacts = [event for event in events if event.is_impact]
         return StepReport(
             events=[{"time": event.time, "edge": event.edge} for event in events],
-            touchdowns=len(impacts),
             steps=len(self._steps.steps_in(events)),  # hybrid.steps: what a step is
         )
 

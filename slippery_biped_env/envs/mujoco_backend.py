@@ -395,7 +395,6 @@ class MujocoBackend:
         legs = self.biped.leg_names
         for foot in range(2):
             if contact[foot] and not self._contact[foot] and report is not None:
-                report.touchdowns += 1
                 swung = time - self._left_ground_s[foot] >= self.settings.min_swing_s
                 if foot != self._stance and swung:
                     report.steps += 1

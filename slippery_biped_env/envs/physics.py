@@ -90,11 +90,6 @@ class WalkerPhysics:
         self._features = dict(zip(biped.leg_names, compiled, strict=True))
 
     @property
-    def sim(self) -> PhysicsBackend:
-        """The backend (its older name): ``q``, ``qd``, ``stance_leg``, ``foot_position``."""
-        return self.backend
-
-    @property
     def stance_leg(self) -> str:
         return self.backend.stance_leg
 

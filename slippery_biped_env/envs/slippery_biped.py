@@ -615,9 +615,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         legs = self._physics.biped.leg_names
         stance = snapshot.stance_leg
         other = legs[1 - legs.index(stance)]
-        order = self._physics.biped.labellings[stance].actuator_order
-        torque = np.empty_like(snapshot.torque)
-        torque[order] = snapshot.torque
+        torque = self._physics.biped.labellings[stance].torques_to_mujoco(snapshot.torque)
         grounded = {
             leg: mode != "flight"
             for leg, mode in zip((stance, other), snapshot.foot_modes, strict=True)

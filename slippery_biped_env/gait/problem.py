@@ -8,7 +8,7 @@ the target speed and the physical limits. :mod:`.transcription` turns it into a 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from slippery_biped_env.hybrid import Domain
 
@@ -128,7 +128,3 @@ class GaitProblem:
             slip_distance_m=slip_distance_m,
             **{"stick_cone_margin": 0.1, **kwargs},
         )
-
-    def with_intervals(self, intervals: int) -> GaitProblem:
-        """The same problem on a different mesh (every phase gets ``intervals``)."""
-        return replace(self, phases=tuple(replace(p, intervals=intervals) for p in self.phases))

@@ -52,10 +52,6 @@ class ControlContext:
     slip_direction: ca.SX
 
     @property
-    def stance_foot(self) -> FootKinematics:
-        return self.dynamics.feet[self.labelling.stance_leg]
-
-    @property
     def swing_foot(self) -> FootKinematics:
         return self.dynamics.feet[self.labelling.swing_leg]
 

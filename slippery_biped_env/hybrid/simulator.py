@@ -1149,9 +1149,7 @@ class HybridSimulator:
         ].actuator_order
 
     def _to_motors(self, stance_ordered: np.ndarray) -> np.ndarray:
-        per_motor = np.empty_like(stance_ordered)
-        per_motor[self._actuator_order()] = stance_ordered
-        return per_motor
+        return self.biped.labellings[self._stance].torques_to_mujoco(stance_ordered)
 
     def _relabel(self, stance_leg: str) -> None:
         """Make ``stance_leg`` the stance leg. A continuous controller's held input stays in

@@ -33,11 +33,6 @@ class Observation:
         """(lambda_x, lambda_z) at the stance foot, N."""
         return self.contact_forces[0]
 
-    @property
-    def foot_acceleration(self) -> np.ndarray:
-        """(x, z) acceleration of the stance foot, m/s^2."""
-        return self.feet_acceleration[0]
-
 
 @dataclass(frozen=True)
 class SimulatorState:

@@ -36,9 +36,7 @@ def phases(amber):
         kind = sim.domain.kind
         if kind in ("slip", "stick") and kind not in found:
             observation = sim.observe()
-            order = amber.labellings[sim.stance_leg].actuator_order
-            torque = np.empty(4)
-            torque[order] = observation.torque
+            torque = amber.labellings[sim.stance_leg].torques_to_mujoco(observation.torque)
             grounded = {leg: leg == sim.stance_leg for leg in amber.leg_names}
             measured = (sim.q, sim.qd, observation.qdd, torque, grounded)
             found[kind] = (measured, sim.stance_leg, observation.contact_forces[0])

@@ -182,7 +182,7 @@ def test_reset_info_counts_the_starting_impact(env):
     _, info = env.reset(seed=0)
     assert info["events"][0]["edge"].startswith("I:")
     assert info["impact_loss"] > 0.0
-    sim = env.unwrapped._physics.sim
+    sim = env.unwrapped._physics.backend
     assert abs(sim.foot_position(sim.stance_leg)[0]) < 1e-12  # the first stance foot at x = 0
     assert -0.2 < info["x_position"] < 0.0  # the hip still behind it
 
@@ -249,6 +249,6 @@ def test_rgb_rendering_shows_the_robot_and_the_patches():
         "SlipperyBiped-v0", render_mode="rgb_array", friction=0.1, width=160, height=120
     )
     plain.reset(seed=0)  # the same start: only the patch differs
-    np.testing.assert_array_equal(plain.unwrapped._physics.sim.q, env.unwrapped._physics.sim.q)
+    np.testing.assert_array_equal(plain.unwrapped.qpos, env.unwrapped.qpos)
     assert np.abs(frame.astype(int) - plain.render().astype(int)).sum() > 0  # the patch shows
     env.close(), plain.close()
