@@ -109,8 +109,12 @@ class PhysicsBackend(Protocol):
     def foot_position(self, leg: str) -> np.ndarray: ...
 
 
-def make_backend(name: str, biped: BipedDynamics, controller: Any, **options: Any) -> Any:
-    """The backend called ``name`` (a key of :data:`BACKENDS`)."""
+def make_backend(
+    name: str, biped: BipedDynamics, controller: Any, **options: Any
+) -> PhysicsBackend:
+    """The backend called ``name`` (a key of :data:`BACKENDS`). Each backend module checks its
+    class against :class:`PhysicsBackend` for the type checker (a ``type[PhysicsBackend]``
+    assignment at its end), since this lookup by name cannot."""
     if name not in BACKENDS:
         raise ValueError(f"physics must be {' or '.join(map(repr, BACKENDS))}, not {name!r}")
     module, cls = BACKENDS[name].split(":")

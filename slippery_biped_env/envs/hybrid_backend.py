@@ -8,12 +8,12 @@ as :attr:`HybridBackend.simulator`, with its full event records).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.envs.backend import Snapshot, StepReport
+from slippery_biped_env.envs.backend import PhysicsBackend, Snapshot, StepReport
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.events import AdvanceResult, Event
@@ -122,3 +122,7 @@ class HybridBackend:
             reference_torque=observation.reference_torque,
             totals=sim.totals,
         )
+
+
+if TYPE_CHECKING:  # the backend seam: the type checker holds this class to the Protocol
+    _BACKEND: type[PhysicsBackend] = HybridBackend

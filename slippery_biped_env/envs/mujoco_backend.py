@@ -81,14 +81,14 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
 from slippery_biped_env.control.reference import ReferenceTorque
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.envs.backend import Snapshot, StepReport
+from slippery_biped_env.envs.backend import PhysicsBackend, Snapshot, StepReport
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
 from slippery_biped_env.hybrid import FrictionField
 from slippery_biped_env.hybrid.controller import Controller
@@ -448,3 +448,7 @@ class MujocoBackend:
                 world = -world
             forces[matches[0]] += world[[0, 2]]
         return forces
+
+
+if TYPE_CHECKING:  # the backend seam: the type checker holds this class to the Protocol
+    _BACKEND: type[PhysicsBackend] = MujocoBackend
