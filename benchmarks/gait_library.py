@@ -2,8 +2,8 @@
 
 For every gait file (or shipped gait name) given, under the PD and the IO reference of
 ``SlipperyBiped-v2`` (sampled at its default rate), every grid mu and every seed: one episode
-of ``--seconds`` simulated seconds with a zero residual. A run *walks* as SPEC section 5 and
-:func:`slippery_biped_env.metrics.walks` define it: it survives and keeps at least half the
+of ``--seconds`` simulated seconds with a zero residual. A run *walks* as
+:func:`slippery_biped_env.metrics.walks` defines it: it survives and keeps at least half the
 gait's nominal speed. The table gives per (gait, controller) the walk rate at each mu, the lowest
 mu from which every grid point up to 1.0 walks in at least 95 % of episodes, and the mean speed
 and MCOT+ of the walking runs.

@@ -1,6 +1,6 @@
 """Periodic-orbit stability of a gait in the hybrid simulator: the Poincare map's multipliers.
 
-The Poincare section is the instant before touchdown (SPEC: a start that is valid on ground of any
+The Poincare section is the instant before touchdown (a start that is valid on ground of any
 friction, since the impact law is applied under the simulator's own mu). A point of the section is
 a pre-impact state with the stance foot at rest at the origin and the swing foot on the ground. It
 is charted by nine numbers, in stance order: the pitch, the stance knee and hip and the swing knee

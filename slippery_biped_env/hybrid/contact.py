@@ -1,4 +1,4 @@
-"""Contact mechanics of the stance foot: the domain dynamics and the impact laws (SPEC section 2).
+"""Contact mechanics of the stance foot: the domain dynamics and the impact laws (paper Section II).
 
 This is the one place where the paper's contact equations are written, in their corrected form.
 With the stance foot on the ground, ``D qdd + H = B u + J_x^T lambda_x + J_z^T lambda_z``, and

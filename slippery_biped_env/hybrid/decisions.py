@@ -1,4 +1,5 @@
-"""Contact-mode and impact decisions, as pure functions of numbers (SPEC section 2).
+"""Contact-mode and impact decisions, as pure functions of numbers (paper Section II, with
+double support and the rigid-contact ambiguities added).
 
 When a guard fires, or a foot reaches the ground, the simulator must decide what each foot does
 next. These functions make that decision and return it, or return a :class:`Verdict` naming the
