@@ -173,8 +173,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     building another env.
 
     ## Episode End
-    ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below 0.55 m),
-    ``torso_pitch`` (beyond 0.6 rad), ``knee_on_ground``, ``torso_on_ground``, ``joint_limit``)
+    ``terminated`` on a fall (``info["termination_reason"]``: ``hip_too_low`` (below
+    ``min_hip_height``, 0.55 m), ``torso_pitch`` (beyond ``max_torso_pitch``, 0.6 rad),
+    ``knee_on_ground``, ``torso_on_ground``, ``joint_limit``)
     or a physics fault (one of :data:`slippery_biped_env.hybrid.FAULT_REASONS`: ``painleve``,
     ``zeno``, ``contact_inconsistent``, ``contact_ambiguous``, ``contact_redundant``,
     ``impact_inconsistent``, ``impact_ambiguous``, ``non_finite``, ``step_underflow``,
@@ -215,6 +216,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     own (the one it was optimised with: 20 for every shipped gait) |
     | ``control_period`` | ``0.01`` | s per env step |
     | ``reset_noise_scale`` | ``0.005`` | rad and rad/s of start perturbation |
+    | ``min_hip_height`` | ``0.55`` | m: a hip below it is a fall (``hip_too_low``) |
+    | ``max_torso_pitch`` | ``0.6`` | rad: a torso pitched beyond it is a fall (``torso_pitch``) |
     | ``observe_friction`` | ``False`` | append mu to the observation |
     | ``observe_friction_estimate`` | ``False`` | append the robot's estimate of mu (also in info) |
     | ``progress_reward_weight`` | ``0.0`` (v0: ``1.0``) | weight of ``reward_progress`` |
@@ -306,6 +309,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         io_epsilon: float | None = None,
         control_period: float = 0.01,
         reset_noise_scale: float = 0.005,
+        min_hip_height: float = WalkingTask.min_hip_height_m,
+        max_torso_pitch: float = WalkingTask.max_pitch_rad,
         observe_friction: bool = False,
         observe_friction_estimate: bool = False,
         progress_reward_weight: float = 1.0,
@@ -335,6 +340,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             io_epsilon = arguments.positive_number("io_epsilon", io_epsilon)
         pd_gains = arguments.pd_gains(pd_gains)
         reset_noise_scale = arguments.finite_number("reset_noise_scale", reset_noise_scale)
+        min_hip_height = arguments.positive_number("min_hip_height", min_hip_height)
+        max_torso_pitch = arguments.positive_number("max_torso_pitch", max_torso_pitch)
         if not reset_noise_scale >= 0:
             raise ValueError(f"reset_noise_scale must be >= 0, not {reset_noise_scale!r}")
         observe_friction = arguments.flag("observe_friction", observe_friction)
@@ -399,6 +406,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._task = WalkingTask(
             nominal_speed_mps=self.gait.speed_mps,
             weights=weights,
+            min_hip_height_m=min_hip_height,
+            max_pitch_rad=max_torso_pitch,
         )
         self._speed_window = SpeedWindow(self.control_period)
         self._torque_limit = float(np.max(np.abs(biped.torque_limits)))

@@ -159,3 +159,22 @@ def test_the_friction_estimate_is_observed_and_finds_mu_on_ice():
     plain = gym.make(LATEST_ENV_ID)
     assert plain.observation_space.shape == (15,)
     assert "friction_estimate" not in plain.reset(seed=0)[1]
+
+
+def test_the_fall_limits_are_arguments():
+    """As Walker2d-v5's ``healthy_z_range``: the hip height and torso pitch that end an episode
+    are env arguments (0.55 m and 0.6 rad by default), checked like the others."""
+    strict = gym.make(LATEST_ENV_ID, friction=1.0, min_hip_height=1.5)
+    strict.reset(seed=0)
+    _, _, terminated, _, info = strict.step(np.zeros(4))
+    assert terminated and info["termination_reason"] == "hip_too_low"
+    upright = gym.make(LATEST_ENV_ID, friction=1.0, max_torso_pitch=1e-4)
+    upright.reset(seed=0)
+    _, _, terminated, _, info = upright.step(np.zeros(4))
+    assert terminated and info["termination_reason"] == "torso_pitch"
+    relaxed = gym.make(LATEST_ENV_ID, friction=1.0)
+    relaxed.reset(seed=0)
+    assert not relaxed.step(np.zeros(4))[2]
+    for name in ("min_hip_height", "max_torso_pitch"):
+        with pytest.raises(ValueError, match=name):
+            gym.make(LATEST_ENV_ID, **{name: -1.0})
