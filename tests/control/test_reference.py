@@ -10,6 +10,7 @@ import slippery_biped_env  # noqa: F401  (registers the env)
 from slippery_biped_env.control.reference import ReferenceTorque
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date")  # (v0: the continuous, fused reference)
 @pytest.mark.parametrize("controller", ["pd", "io"])
 def test_reference_torque_matches_the_simulator_in_stick_and_slip(controller):
     env = gym.make("SlipperyBiped-v0", reference_controller=controller, friction=0.1)

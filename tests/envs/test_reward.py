@@ -62,6 +62,7 @@ def test_with_progress_weighted_zero_faster_no_longer_pays():
     assert terms["reward_speed_tracking"] == 0.0
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date")  # (v0's weights, compared on purpose)
 def test_v1_is_registered_with_speed_tracking_instead_of_progress():
     env = gym.make(LATEST_ENV_ID)
     assert env.spec.max_episode_steps == MAX_EPISODE_STEPS
@@ -107,6 +108,7 @@ def test_v1_speed_tracking_follows_the_hips_one_second_average_and_terms_sum_exa
     assert min(late) < max(late) < 1.0  # the reference walks faster than nominal on dry ground
 
 
+@pytest.mark.filterwarnings("ignore:.*is out of date")  # (v0's reward, on purpose)
 def test_v0_rewards_are_progress_survival_and_energy_as_before():
     positions, rewards, infos = _recorded_episode(ENV_ID, 120)
     for step, (reward, info) in enumerate(zip(rewards, infos, strict=True), start=1):

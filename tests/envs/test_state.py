@@ -8,7 +8,7 @@ import pickle
 import gymnasium as gym
 import numpy as np
 
-from slippery_biped_env.envs import ENV_ID, LATEST_ENV_ID
+from slippery_biped_env.envs import LATEST_ENV_ID
 
 
 def _rollout(env, actions):
@@ -29,7 +29,7 @@ def _same(a, b):
 
 
 def test_restoring_a_state_reproduces_the_rest_of_the_episode_bit_for_bit():
-    env = gym.make(ENV_ID, friction=(0.1, 1.0), reset_noise_scale=0.02)
+    env = gym.make(LATEST_ENV_ID, friction=(0.1, 1.0), reset_noise_scale=0.02)
     env.reset(seed=3)
     rng = np.random.default_rng(0)
     _rollout(env, rng.uniform(-0.3, 0.3, (40, 4)))
@@ -47,7 +47,7 @@ def test_restoring_a_state_reproduces_the_rest_of_the_episode_bit_for_bit():
 
 
 def test_deepcopy_and_pickle_continue_mid_episode():
-    env = gym.make(ENV_ID, friction=0.3)  # the wrappers travel along, in step with the env
+    env = gym.make(LATEST_ENV_ID, friction=0.3)  # the wrappers travel along, in step with the env
     env.reset(seed=1)
     actions = np.random.default_rng(1).uniform(-0.2, 0.2, (60, 4))
     _rollout(env, actions[:20])
@@ -62,7 +62,7 @@ def test_chattering_touchdowns_are_not_counted_as_steps():
     """sticky-0.30 on mu = 0.1 once counted 23 steps in 40 ms while the hip moved 1 cm."""
     from slippery_biped_env.hybrid.steps import MIN_STEP_DURATION_S
 
-    env = gym.make(ENV_ID, gait="sticky-0.30", friction=0.1)
+    env = gym.make(LATEST_ENV_ID, gait="sticky-0.30", friction=0.1)
     _, info = env.reset(seed=0)
     start_x, elapsed = info["x_position"], 0.0
     for _ in range(300):
