@@ -93,10 +93,14 @@ class FrictionEstimator:
         grounded: dict[str, bool],
     ) -> dict[str, np.ndarray]:
         """Each grounded foot's (lambda_x, lambda_z), N, from the equation of motion."""
+        terms = self.biped.evaluate(np.asarray(q, float), np.asarray(qd, float))
+        return self._inferred(terms, qdd, torque_per_motor, grounded)
+
+    def _inferred(self, terms, qdd, torque_per_motor, grounded) -> dict[str, np.ndarray]:
+        """:meth:`contact_forces` from the model's terms at (q, qd), evaluated once."""
         legs = [leg for leg in self.biped.leg_names if grounded.get(leg, False)]
         if not legs:
             return {}
-        terms = self.biped.evaluate(np.asarray(q, float), np.asarray(qd, float))
         generalised = (
             terms.mass_matrix @ np.asarray(qdd, float)
             + terms.bias
@@ -115,10 +119,10 @@ class FrictionEstimator:
         grounded: dict[str, bool],
     ) -> float:
         """One observation (say, at the end of each control period); the new estimate."""
-        forces = self.contact_forces(q, qd, qdd, torque_per_motor, grounded)
+        terms = self.biped.evaluate(np.asarray(q, float), np.asarray(qd, float))
+        forces = self._inferred(terms, qdd, torque_per_motor, grounded)
         if not forces:
             return self.estimate
-        terms = self.biped.evaluate(np.asarray(q, float), np.asarray(qd, float))
         measured, bound = [], 0.0
         for leg, (force_x, force_z) in forces.items():
             if force_z < self.min_normal_force_n:

@@ -621,13 +621,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         """Update the robot's friction estimate from what it measures now: the state, its
         accelerations, the torques it applies (per motor) and which feet are down."""
         assert self._estimator is not None
-        legs = self._physics.biped.leg_names
-        stance = snapshot.stance_leg
-        other = legs[1 - legs.index(stance)]
-        torque = self._physics.biped.labellings[stance].torques_to_mujoco(snapshot.torque)
+        labelling = self._physics.biped.labellings[snapshot.stance_leg]
+        torque = labelling.torques_to_mujoco(snapshot.torque)
+        legs = (labelling.stance_leg, labelling.swing_leg)  # the order of foot_modes
         grounded = {
-            leg: mode != "flight"
-            for leg, mode in zip((stance, other), snapshot.foot_modes, strict=True)
+            leg: mode != "flight" for leg, mode in zip(legs, snapshot.foot_modes, strict=True)
         }
         self._estimator.update(snapshot.q, snapshot.qd, snapshot.qdd, torque, grounded)
 
