@@ -6,13 +6,13 @@
     python train.py --run-dir runs/mine --resume           # go on from the last checkpoint
     tensorboard --logdir runs
 
-The run directory holds ``config.json`` (the resolved configuration and the commands that ran),
-``tb/`` (TensorBoard: SB3's losses plus fall rate, MCOT+, speed, slip per step and termination
-reasons), ``checkpoints/step_<N>/`` (every ``--checkpoint-every`` steps and on SIGINT/SIGTERM,
-which end the run after the current rollout) and, when training completes, ``policy/``: the
-policy as safetensors + JSON with its card and learning curves, loadable without unpickling
-(``agents.checkpoints.load_policy``). ``--export-shipped`` also writes it to
-``agents/shipped/<agent>/``. Every agent's defaults live in ``agents.builders.AGENTS``.
+The run directory holds config.json (the resolved configuration and the commands that ran),
+tb/ (TensorBoard: SB3's losses plus fall rate, MCOT+, speed, slip per step and termination
+reasons), checkpoints/step_<N>/ (every --checkpoint-every steps and on SIGINT/SIGTERM, which
+end the run after the current rollout) and, when training completes, policy/: the policy as
+safetensors + JSON with its card and learning curves, loadable without unpickling by
+agents.checkpoints.load_policy. With --export-shipped it is also written to
+agents/shipped/<agent>/. Every agent's defaults live in agents.builders.AGENTS.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import stable_baselines3
 import torch
@@ -46,6 +46,12 @@ from slippery_biped_env.envs import LATEST_ENV_ID
 #: First episode seed of the warm start's demonstrations (training episodes count from --seed,
 #: evaluation episodes from 1000: these overlap neither).
 DEMONSTRATION_SEED = 100_000
+
+
+def _default(text: str) -> Any:
+    """The help's default for an option whose None stands for a value worked out at run time:
+    tyro would print "(default: None)"; this says what None means, once."""
+    return tyro.conf.arg(help_behavior_hint=f"(default: {text})")
 
 
 @dataclass
@@ -71,14 +77,14 @@ class Args:
     warm_start_steps: int = 20_000
     """env steps of expert demonstrations for --warm-start (apart from --total-timesteps, which
     counts the RL steps)"""
-    total_timesteps: int | None = None
-    """env steps in all, resumed ones included (default: the agent's budget, 1M PPO, 300k SAC)"""
-    n_envs: int | None = None
-    """envs stepped together (default: 4 for PPO, 1 for SAC)"""
+    total_timesteps: Annotated[int | None, _default("the agent's budget, 1M PPO, 300k SAC")] = None
+    """env steps in all, resumed ones included"""
+    n_envs: Annotated[int | None, _default("4 for PPO, 1 for SAC")] = None
+    """envs stepped together"""
     seed: int = 0
     """seed of the model and of the envs' episodes"""
-    run_dir: Path | None = None
-    """run directory (default: runs/<agent>-seed<seed>-<date>-<time>)"""
+    run_dir: Annotated[Path | None, _default("runs/<agent>-seed<seed>-<date>-<time>")] = None
+    """run directory"""
     resume: bool = False
     """continue --run-dir from its last checkpoint with its saved config (may raise the total)"""
     checkpoint_every: int = 50_000
@@ -89,8 +95,8 @@ class Args:
     """further gym.make kwargs as JSON, e.g. '{"energy_cost_weight": 2.0}'"""
     hyperparameters: str = "{}"
     """overrides of the agent's SB3 hyperparameters as JSON, e.g. '{"learning_rate": 1e-4}'"""
-    normalize_reward: bool | None = None
-    """normalise rewards too, not only observations (default: yes for PPO, no for SAC)"""
+    normalize_reward: Annotated[bool | None, _default("yes for PPO, no for SAC")] = None
+    """normalise rewards too, not only observations"""
     vec_env: Literal["dummy", "subproc"] = "dummy"
     """step the envs in this process or in one worker process each"""
     export_shipped: bool = False
@@ -361,4 +367,6 @@ def main(args: Args) -> int:
 
 
 if __name__ == "__main__":
+    # The module docstring is the --help text, printed as it stands: plain text, no reST markup,
+    # and no line that starts with anything but a letter (tyro breaks the line before one).
     sys.exit(main(tyro.cli(Args, description=__doc__)))

@@ -192,3 +192,33 @@ def test_bad_arguments_are_named_before_any_work(tmp_path):
     assert done.returncode != 0 and "Traceback" not in done.stderr
     assert "--total-timesteps must be a positive multiple" in done.stderr
     assert not (tmp_path / "cli").exists()
+
+
+def test_help_is_plain_text_with_each_default_said_once():
+    """``train.py --help`` prints the module docstring and the fields' docstrings: no reST
+    markup, and an option whose None stands for a run-time value names that value, not None."""
+    result = subprocess.run(
+        [sys.executable, "train.py", "--help"],
+        cwd=REPO,
+        env={**os.environ, "COLUMNS": "120"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "``" not in result.stdout
+    options: list[str] = []  # each option's entry, its lines joined
+    for line in result.stdout.splitlines():
+        text = line.strip("│ \t")
+        if text.startswith("-"):
+            options.append(text)
+        elif options and text and not text.startswith("╰"):
+            options[-1] += " " + text
+    options = [" ".join(option.split()) for option in options]
+    assert len(options) > 20
+    for option in options:
+        assert "(default: None)" not in option
+        assert option.count("(default:") <= 1, option
+    (total,) = [o for o in options if o.startswith("--total-timesteps")]
+    assert total.endswith("(default: the agent's budget, 1M PPO, 300k SAC)")
