@@ -16,7 +16,7 @@ import numpy as np
 from evaluation.results import atomic_path
 from evaluation.rollouts import Rollout
 
-__all__ = ["caption", "check_rendering", "video_available", "write_video"]
+__all__ = ["caption", "check_rendering", "panels", "video_available", "write_video"]
 
 
 def video_available() -> str | None:
@@ -58,8 +58,19 @@ def caption(frame: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(image)
 
 
+def panels(rollouts: list[Rollout], index: int, fps: float) -> np.ndarray:
+    """Frame ``index`` of the video: each rollout's frame, captioned with its label and time,
+    side by side (one that ended early holds its last frame)."""
+    frames = []
+    for rollout in rollouts:
+        k = min(index, len(rollout.frames) - 1)
+        time = rollout.frame_time_s[k] if rollout.frame_time_s else k / fps
+        frames.append(caption(rollout.frames[k], f"{rollout.label}, t = {time:.2f} s"))
+    return np.concatenate(frames, axis=1)
+
+
 def write_video(path: Path, rollouts: list[Rollout], fps: float) -> Path:
-    """Tile each rollout's frames side by side; one that ended early holds its last frame."""
+    """Tile each rollout's frames side by side (:func:`panels`) into an MP4 at ``fps``."""
     import imageio.v2 as imageio
 
     if not rollouts or not all(r.frames for r in rollouts):
@@ -77,13 +88,7 @@ def write_video(path: Path, rollouts: list[Rollout], fps: float) -> Path:
         )
         try:
             for index in range(length):
-                frames = []
-                for rollout in rollouts:
-                    k = min(index, len(rollout.frames) - 1)
-                    time = rollout.frame_time_s[k] if rollout.frame_time_s else k / fps
-                    text = f"{rollout.label}, t = {time:.2f} s"
-                    frames.append(caption(rollout.frames[k], text))
-                writer.append_data(np.concatenate(frames, axis=1))
+                writer.append_data(panels(rollouts, index, fps))
         finally:
             writer.close()
     return path
