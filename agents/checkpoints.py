@@ -22,10 +22,8 @@ pickle-bearing files (SB3's ``.zip``, ``.pkl``) from outside this package unless
 from __future__ import annotations
 
 import json
-import os
 import pickle
 import shutil
-import tempfile
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -42,6 +40,7 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.builders import ACTIVATIONS, WarmStartSAC
+from slippery_biped_env.atomic import staged_folder
 
 __all__ = [
     "CARD_FILE",
@@ -119,19 +118,11 @@ def export_policy(
         "training": _plain(training),
     }
     folder = Path(folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
-    try:
+    with staged_folder(folder) as staging:
         save_file(tensors, str(staging / WEIGHTS_FILE), metadata={"format": FORMAT})
         (staging / CONFIG_FILE).write_text(json.dumps(config, indent=2) + "\n")
         if (folder / CARD_FILE).exists():  # a card written beside an earlier export stays
             shutil.copy2(folder / CARD_FILE, staging / CARD_FILE)
-        if folder.exists():
-            shutil.rmtree(folder)
-        os.replace(staging, folder)
-    finally:
-        if staging.exists():
-            shutil.rmtree(staging)
     return folder
 
 

@@ -19,10 +19,7 @@ These files are SB3's own, so loading them unpickles: resume only runs you made 
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import signal
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
@@ -34,6 +31,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.builders import ALGORITHMS
+from slippery_biped_env.atomic import staged_folder
 
 __all__ = ["CheckpointCallback", "GracefulStop", "RunCheckpoints"]
 
@@ -84,10 +82,8 @@ class RunCheckpoints:
     def save(self, model: BaseAlgorithm, state: dict[str, Any]) -> Path:
         """Saves ``model`` (with its VecNormalize and, if off-policy, replay buffer) and ``state``
         (JSON) at ``model.num_timesteps``; returns the checkpoint folder."""
-        self.folder.mkdir(parents=True, exist_ok=True)
         target = self.folder / f"step_{model.num_timesteps:012d}"
-        staging = Path(tempfile.mkdtemp(prefix=".saving-", dir=self.folder))
-        try:
+        with staged_folder(target) as staging:
             model.save(staging / MODEL_FILE)
             statistics = model.get_vec_normalize_env()
             if statistics is not None:
@@ -97,12 +93,6 @@ class RunCheckpoints:
                 model.save_replay_buffer(staging / BUFFER_FILE)
             state = {**state, "num_timesteps": model.num_timesteps}
             (staging / STATE_FILE).write_text(json.dumps(state, indent=2) + "\n")
-            if target.exists():
-                shutil.rmtree(target)
-            os.replace(staging, target)
-        finally:
-            if staging.exists():
-                shutil.rmtree(staging)
         if off_policy:  # the newest buffer holds every older one's transitions
             for older in self.folder.glob(f"step_*/{BUFFER_FILE}"):
                 if older.parent != target:

@@ -30,9 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 import time
 import traceback
 from collections import Counter
@@ -45,6 +43,7 @@ import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.atomic import write_text
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.gait import shipped_gaits
@@ -279,13 +278,6 @@ class Soak:
         return self.report
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
-        f.write(text)
-    os.replace(f.name, path)
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000, help="env steps in all")
@@ -307,7 +299,8 @@ def main() -> int:
     text = json.dumps(summary, indent=1)
     print(text)
     if args.output is not None:
-        _write_atomically(args.output, text + "\n")
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        write_text(args.output, text + "\n")
         print(f"saved {args.output}", file=sys.stderr)
     print(
         f"{'PASS' if report.passed else 'FAIL'}: {report.steps} steps in {report.episodes}"

@@ -32,6 +32,7 @@ import numpy as np
 
 from evaluation.policies import load_policy
 from evaluation.runner import StepTimeout, make_env, step_alarm
+from slippery_biped_env.atomic import replace_folder
 
 __all__ = ["NAMESPACE", "dataset_id", "minari_available", "save_reference_dataset"]
 
@@ -133,6 +134,9 @@ def save_reference_dataset(
             )
         )
     root.mkdir(parents=True, exist_ok=True)
+    # Minari writes a whole root (namespace files beside the dataset's folder), not one folder, so
+    # the staging is a root of its own rather than a staged_folder: the dataset's folder moves in
+    # whole (replace_folder), the namespace files one by one (each os.replace is atomic).
     staging = Path(tempfile.mkdtemp(dir=root, prefix=".staging-"))
     try:
         with _minari_root(staging), warnings.catch_warnings():
@@ -158,9 +162,7 @@ def save_reference_dataset(
             if source.exists():
                 (root / level).mkdir(parents=True, exist_ok=True)
                 os.replace(source, root / level / "namespace_metadata.json")
-        if (target / name).exists():
-            shutil.rmtree(target / name)
-        os.replace(staging / identifier, target / name)
+        replace_folder(staging / identifier, target / name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
         env.close()

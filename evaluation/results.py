@@ -2,8 +2,9 @@
 
 Every file is written to a temporary file in the same folder and moved into place with
 ``os.replace``, so a run killed at any instant leaves each file either as it was or complete,
-never half written. ``results.csv`` is rewritten whole as episodes finish (it is small), which is
-what lets a rerun into the same folder pick up exactly the episodes still missing.
+never half written (:mod:`slippery_biped_env.atomic`, whose ``atomic_path`` and ``write_text``
+this module re-exports). ``results.csv`` is rewritten whole as episodes finish (it is small),
+which is what lets a rerun into the same folder pick up exactly the episodes still missing.
 
 ``results.csv`` has one row per episode and exactly the columns of :data:`COLUMNS`, in order:
 
@@ -41,13 +42,12 @@ import csv
 import io
 import json
 import math
-import os
-import tempfile
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Iterable
 from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 from typing import Any
+
+from slippery_biped_env.atomic import atomic_path, write_text
 
 __all__ = [
     "COLUMNS",
@@ -132,33 +132,6 @@ def _parse(column: str, text: str) -> Any:
     if kind == "float":
         return float(text)
     return text
-
-
-@contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` to write to; moved onto ``path`` if the block succeeds.
-
-    The temporary name starts with a dot and keeps the file's extension
-    (``.results.csv.XXXX.tmp.csv``), for writers that choose their format by extension.
-    """
-    path = Path(path)
-    descriptor, temporary = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}"
-    )
-    os.close(descriptor)
-    try:
-        yield Path(temporary)
-        Path(temporary).chmod(0o644)
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-
-
-def write_text(path: str | Path, text: str) -> Path:
-    with atomic_path(path) as temporary:
-        temporary.write_text(text, encoding="utf-8")
-    return Path(path)
 
 
 def write_json(path: str | Path, data: Any) -> Path:

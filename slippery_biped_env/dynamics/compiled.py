@@ -13,10 +13,11 @@ the dynamics of a 7-dof biped cost about a microsecond. Two things close that ga
 The cache is not trusted blindly: loading a damaged shared library can kill the interpreter
 (a truncated file is a SIGBUS, with no traceback). Each library is written with a sidecar,
 ``NAME.so.json``, that records its size and SHA-256; a library whose sidecar is missing or does
-not match is rebuilt. Files are written under names unique to the process and thread, then renamed
-into place atomically, so concurrent builds never see half a file. A cache directory that cannot
-be written is replaced, with one warning, by a private directory under the system's temporary
-directory, and if that fails too the functions run in the virtual machine.
+not match is rebuilt. Files are written with :func:`slippery_biped_env.atomic.write_bytes` (a
+temporary name unique to the call, flushed to disk, then renamed into place), so concurrent builds
+never see half a file. A cache directory that cannot be written is replaced, with one warning, by
+a private directory under the system's temporary directory, and if that fails too the functions
+run in the virtual machine.
 
 Set ``SLIPPERY_BIPED_COMPILE=0`` to force the virtual machine, and ``SLIPPERY_BIPED_CACHE`` to move
 the cache (default ``$XDG_CACHE_HOME/slippery_biped_env`` or ``~/.cache/slippery_biped_env``).
@@ -24,7 +25,6 @@ the cache (default ``$XDG_CACHE_HOME/slippery_biped_env`` or ``~/.cache/slippery
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import os
@@ -33,13 +33,14 @@ import stat
 import subprocess
 import tempfile
 import threading
-import uuid
 import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
+
+from slippery_biped_env.atomic import write_bytes
 
 __all__ = [
     "CompiledFunction",
@@ -109,26 +110,6 @@ def _problem(library: Path) -> str | None:
     return None
 
 
-def _unique(path: Path) -> Path:
-    """A temporary name beside ``path``, unique to this process, thread and call."""
-    tag = f"{os.getpid()}.{threading.get_ident()}.{uuid.uuid4().hex}"
-    return path.with_name(f".{path.name}.{tag}.tmp")
-
-
-def _write_atomically(path: Path, data: bytes, mode: int) -> None:
-    temporary = _unique(path)
-    try:
-        with open(temporary, "xb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        temporary.chmod(mode)
-        os.replace(temporary, path)  # atomic: a reader sees the old file or the new one
-    finally:
-        with contextlib.suppress(OSError):
-            temporary.unlink()
-
-
 def _store(directory: Path, name: str, data: bytes, *, private: bool) -> Path:
     """Write a library and its sidecar into ``directory`` (OSError if it cannot be written)."""
     directory.mkdir(parents=True, exist_ok=True, mode=0o700 if private else 0o777)
@@ -140,8 +121,8 @@ def _store(directory: Path, name: str, data: bytes, *, private: bool) -> Path:
             raise PermissionError(f"{directory} is not private to this user")
     library = directory / name
     record = {"size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
-    _write_atomically(library, data, 0o755)
-    _write_atomically(_sidecar(library), json.dumps(record).encode(), 0o644)
+    write_bytes(library, data, mode=0o755)  # a reader sees the old file or the new one
+    write_bytes(_sidecar(library), json.dumps(record).encode())
     return library
 
 

@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from slippery_biped_env.atomic import write_text
 from slippery_biped_env.control import (
     DEFAULT_PD_GAINS,
     REFERENCE_CONTROLLERS,
@@ -152,13 +151,7 @@ class Gait:
         """Write the gait as JSON, atomically (a crash never leaves half a file)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
-        with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
-            f.write(text + "\n")
-            temporary = Path(f.name)
-        temporary.chmod(0o644)
-        os.replace(temporary, path)
-        return path
+        return write_text(path, json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> Gait:

@@ -18,8 +18,6 @@ claim both ways.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from slippery_biped_env.atomic import write_text
 from slippery_biped_env.control import InputOutputLinearizing, OutputPD
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.gait.gait import Gait
@@ -226,15 +225,8 @@ class Reproduction:
         paths = (directory / "reproduction.md", directory / "reproduction.json")
         text_json = json.dumps(data, indent=1, allow_nan=False)
         for path, text in zip(paths, (self.markdown(), text_json), strict=True):
-            _write_atomically(path, text)
+            write_text(path, text)
         return paths
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as f:
-        f.write(text)
-    Path(f.name).chmod(0o644)
-    os.replace(f.name, path)
 
 
 def _pair(values: tuple[float, float]) -> str:
