@@ -41,6 +41,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.builders import ACTIVATIONS, WarmStartSAC
 from slippery_biped_env.atomic import staged_folder
+from slippery_biped_env.policy import Policy
 
 __all__ = [
     "CARD_FILE",
@@ -197,7 +198,7 @@ def _plain(value: Any) -> Any:
 # --------------------------------------------------------------------------- the exported policy
 
 
-class ExportedPolicy(torch.nn.Module):
+class ExportedPolicy(torch.nn.Module, Policy):
     """A deterministic policy in plain torch: raw observations in, actions in the action space out.
 
     ``forward`` takes float64 observations ``(n, obs_dim)``; :meth:`predict` has SB3's
@@ -344,7 +345,7 @@ def load_policy(folder: Path) -> ExportedPolicy:
     return ExportedPolicy(config, load_file(str(weights_path)))
 
 
-class SB3Agent:
+class SB3Agent(Policy):
     """An SB3 model behind frozen VecNormalize statistics, with the same ``predict`` as
     :class:`ExportedPolicy` (deterministic by default)."""
 

@@ -11,10 +11,12 @@ from typing import Any
 
 import numpy as np
 
+from slippery_biped_env.policy import Policy
+
 __all__ = ["ReferencePolicy"]
 
 
-class ReferencePolicy:
+class ReferencePolicy(Policy):
     """Always the zero residual action: the env's reference controller alone.
 
     Use it with ``action_mode="residual"`` (the default); in ``"torque"`` mode a zero action is no

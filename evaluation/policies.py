@@ -12,13 +12,14 @@ from __future__ import annotations
 import inspect
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
 from slippery_biped_env.gait.library import FAMILIES
+from slippery_biped_env.policy import Policy
 
 __all__ = [
     "REFERENCE_AGENTS",
@@ -39,18 +40,6 @@ _ENV_DEFAULTS = {
     for name, parameter in inspect.signature(SlipperyBipedEnv.__init__).parameters.items()
     if parameter.default is not inspect.Parameter.empty
 }
-
-
-class Policy(Protocol):
-    """The stable-baselines3 ``predict`` signature, which every evaluated policy offers."""
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]: ...
 
 
 @dataclass(frozen=True)
