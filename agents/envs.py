@@ -18,6 +18,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
 from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.metrics import walks
 
 __all__ = ["SUMMARY_KEY", "EpisodeSummary", "FrictionBands", "episode_outcome", "make_vec_env"]
 
@@ -133,7 +134,7 @@ class EpisodeSummary(gym.Wrapper):
         return {
             "termination_reason": reason,
             "outcome": episode_outcome(reason),
-            "walking": not terminated and speed_mps >= 0.5 * self._nominal_speed_mps,
+            "walking": walks(not terminated, speed_mps, self._nominal_speed_mps),
             "duration_s": duration_s,
             "distance_m": distance_m,
             "speed_mps": speed_mps,

@@ -35,6 +35,7 @@ import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 
@@ -52,7 +53,7 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "seconds": 30.0,
     },
 }
-CONTROLLERS = ("pd", "io")
+CONTROLLERS = REFERENCE_CONTROLLERS
 _CONTROL_PERIOD_S = 0.01
 
 

@@ -25,9 +25,9 @@ import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from evaluation.gait_ranges import MU_GRID  # the library's friction grid
 from slippery_biped_env.envs import LATEST_ENV_ID
 
-MU_GRID = (0.04, 0.05, 0.06, 0.07, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0)
 #: Dry ground onto a 2 m ice patch 1.5 m ahead, then dry ground again (the transitions layout).
 PATCHES = ((1.5, 3.5, 0.05),)
 

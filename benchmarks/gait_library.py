@@ -23,124 +23,21 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-from collections import defaultdict
 from pathlib import Path
 
-import gymnasium as gym
-import numpy as np
 from tqdm import tqdm
 
-import slippery_biped_env  # (registers the envs)
-from slippery_biped_env.envs import DEFAULT_REFERENCE_RATE_HZ, LATEST_ENV_ID
-from slippery_biped_env.gait import load_gait
-from slippery_biped_env.metrics import walks
-
-#: The friction grid: today's, with 0.04, 0.06 and 0.07 added below 0.1.
-MU_GRID = (0.04, 0.05, 0.06, 0.07, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0)
-CONTROLLERS = ("pd", "io")
-#: The walk rate from which a mu counts as walkable.
-WALKABLE_RATE = 0.95
-
-
-def episode(gait: str, controller: str, mu: float, seed: int, seconds: float) -> dict:
-    """One zero-residual episode: survival, mean hip speed, MCOT+, how it ended."""
-    env = gym.make(
-        LATEST_ENV_ID,
-        gait=gait,
-        reference_controller=controller,
-        friction=mu,
-        max_episode_steps=round(seconds / 0.01),
-        disable_env_checker=True,
-    )
-    _, info = env.reset(seed=seed)
-    start_x, steps, terminated, truncated = info["x_position"], 0, False, False
-    zero = np.zeros(env.action_space.shape)
-    while not (terminated or truncated):
-        _, _, terminated, truncated, info = env.step(zero)
-        steps += 1
-    duration = steps * env.unwrapped.control_period
-    speed = (info["x_position"] - start_x) / duration if duration else math.nan
-    nominal = load_gait(gait).speed_mps
-    env.close()
-    return {
-        "gait": gait,
-        "controller": controller,
-        "mu": mu,
-        "seed": seed,
-        "survived": not terminated,
-        "termination": info["termination_reason"],
-        "speed_mps": speed,
-        "nominal_speed_mps": nominal,
-        "mcot_plus": info["mcot_plus"],
-        "walks": walks(not terminated, speed, nominal),
-    }
-
-
-def report(rows: list[dict]) -> str:
-    """The table of walk rates, lowest walkable mu, speeds and MCOT+."""
-    cells: dict[tuple[str, str], dict[float, list[dict]]] = defaultdict(lambda: defaultdict(list))
-    for row in rows:
-        cells[(row["gait"], row["controller"])][row["mu"]].append(row)
-    header = " | ".join(f"{mu:g}" for mu in MU_GRID)
-    lines = [f"| gait | ctrl | {header} | lowest walkable mu |"]
-    lines.append("|---" * (len(MU_GRID) + 3) + "|")
-    for (gait, controller), by_mu in sorted(cells.items()):
-        rates, entries = {}, []
-        for mu in MU_GRID:
-            runs = by_mu.get(mu, [])
-            if not runs:
-                entries.append("")
-                continue
-            walking = [r for r in runs if r["walks"]]
-            rates[mu] = len(walking) / len(runs)
-            speed = np.mean([r["speed_mps"] for r in walking]) if walking else math.nan
-            entries.append(f"{rates[mu]:.0%} {speed:.2f}")
-        lowest = None
-        for mu in sorted(rates, reverse=True):  # walkable from here up to the top of the grid
-            if rates[mu] < WALKABLE_RATE:
-                break
-            lowest = mu
-        name = Path(gait).name.removesuffix(".json")  # (a shipped name has a dot in it)
-        lines.append(f"| {name} | {controller} | " + " | ".join(entries) + f" | {lowest} |")
-    return "\n".join(lines)
-
-
-def index(rows: list[dict]) -> dict:
-    """The library index of these episodes (see the module docstring)."""
-    cells: dict[str, dict[str, dict[str, list[dict]]]] = defaultdict(
-        lambda: defaultdict(lambda: defaultdict(list))
-    )
-    for row in rows:
-        name = Path(row["gait"]).name.removesuffix(".json")
-        cells[name][row["controller"]][f"{row['mu']:g}"].append(row)
-
-    def figures(runs: list[dict]) -> dict:
-        walking = [r for r in runs if r["walks"]]
-
-        def median(key: str) -> float | None:  # (None: no walking run with a finite value)
-            values = [r[key] for r in walking if r[key] is not None and math.isfinite(r[key])]
-            return float(np.median(values)) if values else None
-
-        return {
-            "episodes": len(runs),
-            "walk_rate": len(walking) / len(runs),
-            "speed_mps": median("speed_mps"),
-            "mcot_plus": median("mcot_plus"),
-        }
-
-    return {
-        "version": slippery_biped_env.__version__,
-        "env_id": LATEST_ENV_ID,
-        "reference_rate_hz": DEFAULT_REFERENCE_RATE_HZ,
-        "gaits": {
-            gait: {
-                controller: {mu: figures(runs) for mu, runs in sorted(by_mu.items())}
-                for controller, by_mu in sorted(by_controller.items())
-            }
-            for gait, by_controller in sorted(cells.items())
-        },
-    }
+from evaluation.gait_ranges import (
+    CONTROLLERS,
+    FIRST_SEED,
+    MU_GRID,
+    WALKABLE_RATE,
+    episode,
+    index,
+    record,
+    report,
+)
+from slippery_biped_env.gait.library import INDEX_PATH
 
 
 def main() -> None:
@@ -153,29 +50,54 @@ def main() -> None:
     parser.add_argument("--output", type=Path, default=Path("gait_library.jsonl"))
     parser.add_argument("--report", action="store_true", help="print the table from --output")
     parser.add_argument("--index", type=Path, help="also write the library index (JSON) here")
+    parser.add_argument(
+        "--record",
+        action="store_true",
+        help="write each gait's walkable mu per controller into its file, and the index to the "
+        f"library's ({INDEX_PATH.name}) unless --index says where",
+    )
+    parser.add_argument(
+        "--down-to-first-miss",
+        action="store_true",
+        help="per gait and controller, measure from the highest mu down and stop at the first "
+        "mu that cannot reach the walk rate (its remaining seeds and every lower mu are left "
+        "out: they cannot change the walkable mu)",
+    )
     args = parser.parse_args()
     done = []
     if args.output.exists():
         done = [json.loads(line) for line in args.output.read_text().splitlines() if line]
     if not args.report:
-        seen = {(r["gait"], r["controller"], r["mu"], r["seed"]) for r in done}
-        todo = [
-            (gait, controller, float(mu), 7000 + seed)
-            for gait in args.gaits
-            for controller in args.controllers.split(",")
-            for mu in args.mus.split(",")
-            for seed in range(args.seeds)
-        ]
-        todo = [key for key in todo if key not in seen]
+        measured = {(r["gait"], r["controller"], r["mu"], r["seed"]): r for r in done}
+        mus = sorted((float(mu) for mu in args.mus.split(",")), reverse=True)
+        cells = [(g, c) for g in args.gaits for c in args.controllers.split(",")]
+        allowed_misses = args.seeds * (1 - WALKABLE_RATE)
+        progress = tqdm(total=len(cells) * len(mus) * args.seeds, desc="episodes")
         with args.output.open("a") as output:
-            for key in tqdm(todo, desc="episodes"):
-                row = episode(*key, seconds=args.seconds)
-                output.write(json.dumps(row) + "\n")
-                output.flush()
-                done.append(row)
+            for gait, controller in cells:
+                for mu in mus:  # from dry ground down
+                    misses = 0
+                    for seed in range(FIRST_SEED, FIRST_SEED + args.seeds):
+                        row = measured.get((gait, controller, mu, seed))
+                        if row is None:
+                            row = episode(gait, controller, mu, seed, seconds=args.seconds)
+                            output.write(json.dumps(row) + "\n")
+                            output.flush()
+                            done.append(row)
+                        progress.update()
+                        misses += not row["walks"]
+                        if args.down_to_first_miss and misses > allowed_misses:
+                            break
+                    if args.down_to_first_miss and misses > allowed_misses:
+                        break  # no lower mu can change where it walks from
+        progress.close()
     print(report(done))
+    if args.record:
+        for path in record(done, args.seeds, args.seconds):
+            print(f"recorded the walkable mu in {path}")
+        args.index = args.index or INDEX_PATH
     if args.index is not None:
-        args.index.write_text(json.dumps(index(done), indent=1) + "\n")
+        args.index.write_text(json.dumps(index(done, args.seconds), indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.gait import load_gait
 from slippery_biped_env.gait.poincare import PoincareMap, analyse_gait
@@ -55,7 +56,7 @@ def main() -> None:
         gait = load_gait(name)
         for label, clock in CLOCKS.items():
             record = analyse_gait(gait, sample_clock=clock)
-            for controller in ("pd", "io"):
+            for controller in REFERENCE_CONTROLLERS:
                 result = record[controller]
                 row = {
                     key: result.get(key)

@@ -9,6 +9,7 @@ explicitly overrides the preset.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from dataclasses import dataclass, replace
@@ -25,7 +26,7 @@ class Preset:
     mu: tuple[float, ...] = (0.05, 0.08, 0.1, 0.12, 0.15, 0.2, 0.3, 0.5, 1.0)
     seeds: int = 5
     gaits: tuple[str, ...] | None = None  # None: the references' gaits at the paper's speeds
-    controllers: tuple[str, ...] = ("pd", "io")
+    controllers: tuple[str, ...] | None = None  # None: every reference controller
     episode_seconds: float = 30.0
     transient_seconds: float = 5.0
 
@@ -109,7 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="NAMES",
         help="gaits the references run, names or files (default: sticky-* and "
-        "slippery-* at 0.26, 0.30, 0.38, 0.42 m/s); shipped agents keep their own",
+        "slippery-* at 0.26, 0.30, 0.38, 0.42 m/s), or adaptive-<speed> for the adaptive "
+        "references (reference-adaptive, on the friction estimate, and "
+        "reference-adaptive-oracle, on the true mu); shipped agents keep their own",
     )
     grid.add_argument(
         "--mu",
@@ -230,6 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser):
     from evaluation.policies import available_agents
     from evaluation.sweep import Sweep
+    from slippery_biped_env.control import REFERENCE_CONTROLLERS
     from slippery_biped_env.gait.library import FAMILIES, PAPER_SPEEDS_MPS
 
     preset = QUICK if args.quick else DEFAULT
@@ -241,10 +245,10 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser):
     gaits = args.gaits or preset.gaits
     if gaits is None:
         gaits = [f"{family}-{speed:.2f}" for family in FAMILIES for speed in PAPER_SPEEDS_MPS]
-    agents = args.agents or [c.name for c in available_agents()]
+    agents = args.agents or _default_agents(available_agents(), list(gaits))
     return Sweep(
         agents=tuple(agents),
-        controllers=tuple(args.controllers or preset.controllers),
+        controllers=tuple(args.controllers or preset.controllers or REFERENCE_CONTROLLERS),
         gaits=tuple(gaits),
         mu_grid=tuple(
             args.mu or (TRANSITION_PATCH_MUS if args.scenario == "transitions" else preset.mu)
@@ -259,6 +263,19 @@ def _sweep(args: argparse.Namespace, parser: argparse.ArgumentParser):
         if args.transient_seconds is None
         else args.transient_seconds,
     )
+
+
+def _default_agents(candidates, gaits: list[str]) -> list[str]:
+    """Every agent, less the references that have no gait of their family in ``gaits`` (the
+    adaptive ones run only where ``--gaits`` names ``adaptive-<speed>``); unknown gaits are
+    left for the sweep to name."""
+    from slippery_biped_env.gait.adaptive import family_and_speed
+
+    families = set()
+    for gait in gaits:
+        with contextlib.suppress(ValueError):
+            families.add(family_and_speed(gait)[0])
+    return [c.name for c in candidates if not c.reference or c.family in families]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,12 +16,14 @@ from typing import Any
 
 import numpy as np
 
+from slippery_biped_env.control import REFERENCE_CONTROLLERS  # what the references run under
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
 from slippery_biped_env.gait.library import FAMILIES
 from slippery_biped_env.policy import Policy
 
 __all__ = [
+    "ADAPTIVE_REFERENCES",
     "REFERENCE_AGENTS",
     "REFERENCE_CONTROLLERS",
     "Candidate",
@@ -31,10 +33,15 @@ __all__ = [
     "resolve_agents",
 ]
 
-#: The reference agents, one per gait family; the family is the part after the dash.
-REFERENCE_AGENTS = tuple(f"reference-{family}" for family in FAMILIES)
-#: Controllers the references run under (the env's ``reference_controller``).
-REFERENCE_CONTROLLERS = ("pd", "io")
+#: The adaptive references (``gait="adaptive-<speed>"``): on the robot's friction estimate, and
+#: on the true mu (``adaptive_oracle=True``); they run the sweep's adaptive gaits.
+ADAPTIVE_REFERENCES = {
+    "reference-adaptive": {},
+    "reference-adaptive-oracle": {"adaptive_oracle": True},
+}
+#: The reference agents: one per gait family (the family is the part after the dash), then the
+#: adaptive ones.
+REFERENCE_AGENTS = (*(f"reference-{family}" for family in FAMILIES), *ADAPTIVE_REFERENCES)
 _ENV_DEFAULTS = {
     name: parameter.default
     for name, parameter in inspect.signature(SlipperyBipedEnv.__init__).parameters.items()
@@ -59,8 +66,10 @@ class Candidate:
 
     @property
     def family(self) -> str | None:
-        """The gait family of a reference (``sticky`` or ``slippery``)."""
-        return self.name.split("-", 1)[1] if self.reference else None
+        """The gait family of a reference (``sticky``, ``slippery`` or ``adaptive``)."""
+        if not self.reference:
+            return None
+        return "adaptive" if self.name in ADAPTIVE_REFERENCES else self.name.split("-", 1)[1]
 
     @property
     def gait(self) -> str:
@@ -88,7 +97,10 @@ def _shipped() -> list[Any]:
 
 def available_agents() -> list[Candidate]:
     """The references, then every shipped agent."""
-    candidates = [Candidate(name, reference=True) for name in REFERENCE_AGENTS]
+    candidates = [
+        Candidate(name, reference=True, env_kwargs=dict(ADAPTIVE_REFERENCES.get(name, {})))
+        for name in REFERENCE_AGENTS
+    ]
     for agent in _shipped():
         kwargs = {k: v for k, v in dict(agent.env_kwargs).items() if k != "friction"}
         candidates.append(Candidate(agent.name, False, kwargs, Path(agent.path), agent.env_id))

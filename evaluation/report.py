@@ -18,6 +18,7 @@ from typing import Any
 from evaluation.results import EpisodeResult
 from evaluation.stats import median_iqr
 from evaluation.summary import ALL_GAITS, Cell, Walkable, policy_of
+from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.gait.reproduction import PAPER, Reproduction
 
 __all__ = ["SUMMARY_KEYS", "SUMMARY_SCHEMA", "markdown_report", "summary_data"]
@@ -166,7 +167,7 @@ def _paper_vs_sweep(table: list[Cell], design_mu: float) -> str:
             expected = "walks" if walks else "falls"
             rows.append([claim, expected, f"walk rate {_walk_cell(cell)} %", verdict])
 
-    for controller in ("pd", "io"):
+    for controller in REFERENCE_CONTROLLERS:
         sticky = lookup.get((f"reference-sticky/{controller}", slippery_mu))
         slippery = lookup.get((f"reference-slippery/{controller}", slippery_mu))
         on_dry = lookup.get((f"reference-slippery/{controller}", dry))

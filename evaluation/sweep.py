@@ -26,6 +26,7 @@ import numpy as np
 from evaluation.policies import REFERENCE_CONTROLLERS, Candidate
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.backend import BACKENDS
+from slippery_biped_env.gait.adaptive import family_and_speed
 from slippery_biped_env.gait.library import load_gait
 
 __all__ = [
@@ -175,8 +176,7 @@ class Sweep:
             raise ValueError("the candidates are not the sweep's agents")
         families, speeds = {}, {}
         for name in self.gaits:
-            loaded = load_gait(name)  # ValueError names an unknown gait
-            families[name], speeds[name] = loaded.family, loaded.speed_mps
+            families[name], speeds[name] = family_and_speed(name)  # ValueError: unknown
         runs: list[tuple[str, str, str, float, dict[str, Any], str]] = []
         for candidate in candidates:
             if candidate.reference:
@@ -188,7 +188,11 @@ class Sweep:
                     )
                 for gait in gaits:
                     for controller in self.controllers:
-                        kwargs = {"gait": gait, "reference_controller": controller}
+                        kwargs = {
+                            **candidate.env_kwargs,
+                            "gait": gait,
+                            "reference_controller": controller,
+                        }
                         runs.append(
                             (candidate.name, controller, gait, speeds[gait], kwargs, LATEST_ENV_ID)
                         )

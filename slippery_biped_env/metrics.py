@@ -17,7 +17,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["WALKING_SPEED_FRACTION", "mcot_plus", "positive_power", "walks"]
+__all__ = ["WALKABLE_RATE", "WALKING_SPEED_FRACTION", "mcot_plus", "positive_power", "walks"]
 
 #: A surviving run walks when its mean forward speed is at least this fraction of the nominal one.
 WALKING_SPEED_FRACTION = 0.5
@@ -44,3 +44,8 @@ def walks(survived: bool, mean_speed_mps: float, nominal_speed_mps: float) -> bo
     """Whether a run walked: it survived and kept up at least half the nominal speed (see the
     module docstring). NaN speeds do not walk."""
     return bool(survived) and mean_speed_mps >= WALKING_SPEED_FRACTION * nominal_speed_mps
+
+
+#: The share of episodes at a friction that must walk for the friction to count as walkable
+#: (a reference's or a gait's range: the lowest grid mu from which every one up walks so often).
+WALKABLE_RATE = 0.95

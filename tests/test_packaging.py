@@ -26,6 +26,7 @@ print(slippery_biped_env.__file__)
 print(" ".join(shipped_gaits()))
 for name in shipped_gaits():
     load_gait(name)
+gym.make(slippery_biped_env.envs.LATEST_ENV_ID, gait="adaptive-0.30")  # (reads the index)
 env = gym.make(slippery_biped_env.envs.ENV_ID)
 observation, info = env.reset(seed=0)
 for _ in range(20):
@@ -106,6 +107,6 @@ def test_the_default_env_makes_and_steps_from_an_installed_wheel(wheel, tmp_path
     location, gaits, walked = result.stdout.splitlines()[-3:]
     assert Path(location).is_relative_to(target)
     assert "slippery-0.30" in gaits.split() and len(gaits.split()) == len(
-        list((ROOT / "slippery_biped_env/gait/library").glob("*.json"))
+        [p for p in (ROOT / "slippery_biped_env/gait/library").glob("*.json") if p.stem != "index"]
     )
     assert float(walked.split()[1]) > -0.2

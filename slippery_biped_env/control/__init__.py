@@ -15,6 +15,7 @@ from slippery_biped_env.control.controllers import (
     gait_parameter_vector,
 )
 from slippery_biped_env.control.friction_estimate import FrictionEstimator
+from slippery_biped_env.control.gait_switch import GaitBlend
 from slippery_biped_env.control.virtual_constraints import (
     PHASES,
     OutputTerms,
@@ -27,6 +28,7 @@ __all__ = [
     "PHASES",
     "REFERENCE_CONTROLLERS",
     "FrictionEstimator",
+    "GaitBlend",
     "InputOutputLinearizing",
     "OutputPD",
     "OutputTerms",

@@ -23,11 +23,25 @@ exactly when the model is right). Coulomb's law then says what the force ratio
   the ratio *is* mu, a measurement;
 * a foot that sticks has ``|lambda_x| <= mu lambda_z``: the ratio is a lower bound on mu.
 
-Forgetting rule, carried across steps: a measurement replaces the estimate (the latest slide
-shows the ground under the robot now, which may be another patch than before); a bound can only
-raise it; nothing else changes it, and in particular it does not decay. Without a slide nothing
-says that the friction has dropped, and a drop shows itself at once: the foot slides, and the
-next update measures it. Before anything has been observed the estimate is ``prior``. Feet whose
+Impacts are read the same way. The velocity jump of an impact, seen by the encoders, gives the
+impulse of each grounded foot from the impact law's own balance,
+
+    J_c^T Lambda = D(q) (qd+ - qd-),
+
+and a foot that slides after the impact (a slipping impact) has ``|Lambda_x| = mu Lambda_z``;
+one that sticks bounds mu from below. On ground of moderate friction the only slides of a
+walking gait are the few milliseconds after its impacts, which a 10 ms update of the force ratio
+never sees; the impact itself does.
+
+Forgetting rule, carried across steps, per foot (each foot stands on its own ground, and on a
+patch boundary the two differ): a foot's measurement replaces what that foot said before (its
+latest slide shows the ground under it now, which may be another patch than before); a bound
+can only raise it, from ``prior`` for a foot not yet observed; nothing else changes it, and in
+particular it does not decay. Without a slide nothing says that the friction has dropped, and a
+drop shows itself at once: the foot slides, and the next update measures it. The estimate is the
+lowest of the feet's (the ground that gives first: a trailing foot that slides on dry ground as
+it unloads does not hide the ice under the leading one); before anything has been observed it
+is ``prior``. Feet whose
 normal force is below ``min_normal_force_fraction`` of the robot's weight (touching, barely
 loaded) are not used: their ratio is dominated by the force's error.
 """
@@ -35,6 +49,7 @@ loaded) are not used: their ratio is dominated by the force's error.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -80,9 +95,28 @@ class FrictionEstimator:
 
     def reset(self, prior: float | None = None) -> None:
         """Forget every observation (a new episode, or the robot put on unknown ground)."""
-        self.estimate = self.prior if prior is None else float(prior)
+        self._start = self.prior if prior is None else float(prior)
+        self._by_leg: dict[str, float] = {}
         #: The last slide's ratio (a measurement of mu), or ``None`` if none was seen yet.
         self.last_measurement: float | None = None
+
+    @property
+    def estimate(self) -> float:
+        """The estimate of mu now: the lowest of the observed feet's, else the prior."""
+        return min(self._by_leg.values()) if self._by_leg else self._start
+
+    @property
+    def by_leg(self) -> dict[str, float]:
+        """Each observed foot's estimate of the ground under it."""
+        return dict(self._by_leg)
+
+    def get_state(self) -> dict[str, Any]:
+        """What the estimate depends on, for :meth:`set_state` (an env's ``get_state``)."""
+        return {"start": self._start, "by_leg": dict(self._by_leg), "last": self.last_measurement}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self._start, self._by_leg = state["start"], dict(state["by_leg"])
+        self.last_measurement = state["last"]
 
     def contact_forces(
         self,
@@ -98,17 +132,43 @@ class FrictionEstimator:
 
     def _inferred(self, terms, qdd, torque_per_motor, grounded) -> dict[str, np.ndarray]:
         """:meth:`contact_forces` from the model's terms at (q, qd), evaluated once."""
-        legs = [leg for leg in self.biped.leg_names if grounded.get(leg, False)]
-        if not legs:
-            return {}
         generalised = (
             terms.mass_matrix @ np.asarray(qdd, float)
             + terms.bias
             - self._actuation @ np.asarray(torque_per_motor, float)
         )
+        return self._solve(terms, generalised, grounded)
+
+    def _solve(self, terms, generalised: np.ndarray, grounded) -> dict[str, np.ndarray]:
+        """The grounded feet's (x, z) components whose J^T sum is ``generalised`` (lstsq)."""
+        legs = [leg for leg in self.biped.leg_names if grounded.get(leg, False)]
+        if not legs:
+            return {}
         jacobian_t = np.hstack([terms.feet[leg].jacobian.T for leg in legs])  # n x 2k
         forces, *_ = np.linalg.lstsq(jacobian_t, generalised, rcond=None)
         return {leg: forces[2 * i : 2 * i + 2] for i, leg in enumerate(legs)}
+
+    def update_impact(
+        self,
+        q: np.ndarray,
+        qd_minus: np.ndarray,
+        qd_plus: np.ndarray,
+        grounded: dict[str, bool],
+    ) -> float:
+        """One impact, from the velocities just before and after it; the new estimate.
+
+        Only an impact that leaves one foot on the ground is read. When both feet are down
+        after it, how the velocity jump splits between them depends on the contact law's
+        treatment of the second foot (the simulator settles a foot that would rebound too slowly
+        straight into contact), and the split read off it can sit inside the cone of a foot
+        that slides: an underestimate, which is the one error a robot on ice cannot afford."""
+        if sum(bool(down) for down in grounded.values()) != 1:
+            return self.estimate
+        terms = self.biped.evaluate(np.asarray(q, float), np.asarray(qd_plus, float))
+        jump = terms.mass_matrix @ (np.asarray(qd_plus, float) - np.asarray(qd_minus, float))
+        impulses = self._solve(terms, jump, grounded)
+        # An impulse smaller than the weight's over 1 ms is a touch, not an impact.
+        return self._read(terms, impulses, self.min_normal_force_n * 1e-3)
 
     def update(
         self,
@@ -121,19 +181,20 @@ class FrictionEstimator:
         """One observation (say, at the end of each control period); the new estimate."""
         terms = self.biped.evaluate(np.asarray(q, float), np.asarray(qd, float))
         forces = self._inferred(terms, qdd, torque_per_motor, grounded)
-        if not forces:
-            return self.estimate
-        measured, bound = [], 0.0
+        return self._read(terms, forces, self.min_normal_force_n)
+
+    def _read(self, terms, forces: dict[str, np.ndarray], min_normal: float) -> float:
+        """Coulomb's law on each foot's force (or impulse): a slide measures, a stick bounds."""
+        measured = []
         for leg, (force_x, force_z) in forces.items():
-            if force_z < self.min_normal_force_n:
+            if force_z < min_normal:
                 continue
             ratio = abs(float(force_x)) / float(force_z)
             if abs(float(terms.feet[leg].velocity[0])) > self.slip_speed_mps:
                 measured.append(ratio)
+                self._by_leg[leg] = ratio
             else:
-                bound = max(bound, ratio)
+                self._by_leg[leg] = max(self._by_leg.get(leg, self._start), ratio)
         if measured:  # (two sliding feet: the lower, the ground that gives first)
             self.last_measurement = min(measured)
-            self.estimate = self.last_measurement
-        self.estimate = max(self.estimate, bound)
         return self.estimate

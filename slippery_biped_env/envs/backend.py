@@ -67,6 +67,11 @@ class StepReport:
     impact_loss: float = 0.0  # J (NaN where it cannot be separated)
     termination: str | None = None  # a physics fault's reason (FAULT_REASONS), or None
     termination_detail: str | None = None
+    #: The impacts, as a robot's encoders see them: (q, qd before, qd after, grounded feet
+    #: after by leg); empty for a backend whose contacts are soft (no velocity jumps).
+    impacts: list[tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, bool]]] = field(
+        default_factory=list
+    )
 
 
 @runtime_checkable
@@ -74,6 +79,8 @@ class PhysicsBackend(Protocol):
     """Walking physics behind ``SlipperyBiped``: the exact hybrid simulator, MuJoCo, ..."""
 
     biped: BipedDynamics
+    #: The reference controller's parameters (its gait and gains); settable between steps.
+    controller_parameters: np.ndarray
 
     @property
     def q(self) -> np.ndarray: ...

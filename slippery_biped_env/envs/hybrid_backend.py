@@ -52,6 +52,14 @@ class HybridBackend:
         self._steps = StepCounter()
 
     @property
+    def controller_parameters(self) -> np.ndarray:
+        return self.simulator.controller_parameters
+
+    @controller_parameters.setter
+    def controller_parameters(self, values: np.ndarray) -> None:
+        self.simulator.controller_parameters = values
+
+    @property
     def q(self) -> np.ndarray:
         return self.simulator.q
 
@@ -101,9 +109,20 @@ class HybridBackend:
         self._steps.last_step_time = state["last_step"]
 
     def _report(self, events: list[Event]) -> StepReport:
+        legs = self.biped.leg_names
+        impacts = []
+        for event in events:
+            if event.is_impact and event.modes_after is not None:
+                order = (event.stance_after, next(g for g in legs if g != event.stance_after))
+                grounded = {
+                    leg: mode.kind != "flight"
+                    for leg, mode in zip(order, event.modes_after, strict=True)
+                }
+                impacts.append((event.q_after, event.qd_before, event.qd_after, grounded))
         return StepReport(
             events=[{"time": event.time, "edge": event.edge} for event in events],
             steps=len(self._steps.steps_in(events)),  # hybrid.steps: what a step is
+            impacts=impacts,
         )
 
     def snapshot(self) -> Snapshot:

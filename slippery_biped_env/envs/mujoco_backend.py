@@ -185,6 +185,14 @@ class MujocoBackend:
     # ----------------------------------------------------------------- accessors
 
     @property
+    def controller_parameters(self) -> np.ndarray:
+        return self._reference.parameters.copy()
+
+    @controller_parameters.setter
+    def controller_parameters(self, values: np.ndarray) -> None:
+        self._reference.set_parameters(values)
+
+    @property
     def q(self) -> np.ndarray:
         return self.data.qpos.copy()
 
@@ -260,6 +268,7 @@ class MujocoBackend:
             "since_sample": self._since_sample,
             "totals": dict(self._totals),
             "field": self._field,
+            "parameters": self._reference.parameters.copy(),
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -282,6 +291,7 @@ class MujocoBackend:
         self._since_sample: int | None = state["since_sample"]
         self._totals = dict(state["totals"])
         self.set_ground(state["field"])
+        self._reference.set_parameters(state["parameters"])
 
     def snapshot(self) -> Snapshot:
         stance, other = self._stance, 1 - self._stance

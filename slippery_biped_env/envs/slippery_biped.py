@@ -16,6 +16,9 @@ from slippery_biped_env.control import (
     DEFAULT_PD_GAINS,
     REFERENCE_CONTROLLERS,
     FrictionEstimator,
+    GaitBlend,
+    InputOutputLinearizing,
+    OutputPD,
 )
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs import arguments
@@ -24,6 +27,7 @@ from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer, require_display
 from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
+from slippery_biped_env.gait.adaptive import AdaptiveGaits, is_adaptive
 from slippery_biped_env.gait.poincare import NoConsistentStart, StepFailed
 from slippery_biped_env.hybrid import FrictionField, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
@@ -123,8 +127,22 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     The estimate (:class:`~slippery_biped_env.control.FrictionEstimator`) is what a robot can
     know: the contact forces inferred from the commanded torques, the measured accelerations and
     the model, read through Coulomb's law (a sliding foot measures mu, a sticking one bounds it
-    from below), from 1.0 (dry ground) until the ground says otherwise. ``observe_friction`` is
-    the oracle.
+    from below; an impact is read from its velocity jump), from 1.0 (dry ground) until the
+    ground says otherwise. ``observe_friction`` is the oracle.
+
+    ## Adaptive reference
+    ``gait="adaptive-0.30"`` runs every shipped gait of 0.30 m/s, sticky and slippery, and picks
+    one per step (:mod:`slippery_biped_env.gait.adaptive`): of the gaits that walk at the
+    friction it believes in under this reference controller (each gait file records where it
+    walks, measured over 20 seeds), the one that settles nearest the nominal speed there (the
+    library index's speeds). It decides after the
+    control period in which a step began, from the robot's friction estimate (or, with
+    ``adaptive_oracle``, the true mu under the new stance foot): an episode starts on the ice
+    gait, climbs one walkable mu per step until a foot slides, then follows the estimate. A switch
+    is blended over the rest of its step (:class:`~slippery_biped_env.control.GaitBlend`), so
+    the outputs start from where the joints are. ``info["gait"]`` names the gait in use and
+    ``info["friction_estimate"]`` the estimate; ``tau`` in the observation is the phase of the
+    gait in use.
 
     ## Rewards
     ``reward = reward_progress + reward_survival + reward_energy + reward_speed_tracking``, per
@@ -207,7 +225,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``friction_distribution`` | ``"uniform"`` | how a ``friction`` range is drawn: ``"uniform"``
     in mu, or ``"log-uniform"`` (uniform in log mu: as many episodes in [0.05, 0.1] as in
     [0.5, 1], for training at the low-friction edge) |
-    | ``gait`` | ``"slippery-0.30"`` | a shipped gait's name or a gait file's path |
+    | ``gait`` | ``"slippery-0.30"`` | a shipped gait's name, a gait file's path, or
+    ``"adaptive-<speed>"``: the adaptive reference (below) |
+    | ``adaptive_oracle`` | ``False`` | the adaptive reference goes by the true mu under the
+    stance foot instead of the robot's estimate |
     | ``action_mode`` | ``"residual"`` | ``"residual"`` over the reference, or ``"torque"`` |
     | ``residual_scale`` | ``10.0`` | N m per unit action in residual mode |
     | ``reference_controller`` | ``"pd"`` | ``"pd"`` (the robot's) or ``"io"`` (IO-linearising) |
@@ -302,6 +323,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         friction_patches: Sequence[tuple[float, float, float]] | None = None,
         friction_distribution: str = "uniform",
         gait: str = "slippery-0.30",
+        adaptive_oracle: bool = False,
         action_mode: str = "residual",
         residual_scale: float = 10.0,
         reference_controller: str = "pd",
@@ -363,10 +385,24 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             require_display()  # before any work: without a display the viewer aborts Python
         self._render_size = arguments.image_size(width, height)
         arguments.gait(gait)
+        adaptive_oracle = arguments.flag("adaptive_oracle", adaptive_oracle)
         timestep = _fixed_timestep(physics)
         reference_rate = arguments.reference_rate(reference_rate, control_period, timestep)
 
-        self.gait = load_gait(gait)
+        #: The gaits of an adaptive reference (``gait="adaptive-<speed>"``), else None.
+        self.adaptive: AdaptiveGaits | None = None
+        if is_adaptive(gait):
+            if action_mode == "torque":
+                raise ValueError(
+                    f"gait {gait!r} adapts the reference controller's gait, and "
+                    "action_mode='torque' has no reference controller: use a gait's name"
+                )
+            self.adaptive = AdaptiveGaits.named(str(gait), reference_controller)
+        elif adaptive_oracle:
+            raise ValueError("adaptive_oracle=True needs an adaptive gait ('adaptive-<speed>')")
+        self.adaptive_oracle = adaptive_oracle
+        #: The gait the reference tracks now (an adaptive reference switches it at touchdowns).
+        self.gait = self.adaptive.gaits[0] if self.adaptive is not None else load_gait(gait)
         self.action_mode = action_mode
         self.residual_scale = float(residual_scale)
         self.control_period = float(control_period)
@@ -420,8 +456,25 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             list(range(base)) + [base] * observe_friction + [base + 1] * observe_friction_estimate
         )
         low, high = _OBSERVATION_BOUNDS[rows, 0], _OBSERVATION_BOUNDS[rows, 1]
-        #: The robot's own estimate of mu (``observe_friction_estimate``), else None.
-        self._estimator = FrictionEstimator(biped) if observe_friction_estimate else None
+        #: The robot's own estimate of mu: observed (``observe_friction_estimate``), or what an
+        #: adaptive reference that is no oracle goes by; else None.
+        self._estimator = (
+            FrictionEstimator(biped)
+            if observe_friction_estimate or (self.adaptive is not None and not adaptive_oracle)
+            else None
+        )
+        self._gait_index = 0
+        self._gait_parameters: list[np.ndarray] = []
+        self._blending = False
+        #: The friction a cautious adaptive reference has climbed to before any slide.
+        self._climbed_mu = 0.0
+        if self.adaptive is not None:
+            assert isinstance(controller, (InputOutputLinearizing, OutputPD))
+            self._parameter_maker = controller.parameters_for
+            self._gait_parameters = [
+                controller.parameters_for(*gait_.controller_gait()) for gait_ in self.adaptive.gaits
+            ]
+            self._blend = GaitBlend(biped, self.gait.phase_variable)
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._observation_low, self._observation_high = low, high
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
@@ -446,6 +499,18 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._mu = self._draw_friction(low, high)
         backend = self._backend
         backend.set_ground(FrictionField.of(self._mu, self._patches))
+        if self._estimator is not None:
+            self._estimator.reset()
+        if self.adaptive is not None:
+            # The start is a touchdown: with the oracle, the gait for the ground there; else
+            # the lowest (see _adapt).
+            ground = FrictionField.of(self._mu, self._patches).mu_at(0.0)
+            self._climbed_mu = self.adaptive.levels[0]
+            self._use_gait(
+                self.adaptive.select(ground if self.adaptive_oracle else self._climbed_mu)
+            )
+            self._blending = False
+            backend.controller_parameters = self._gait_parameters[self._gait_index]
         problem = "no attempt"
         for _ in range(20):
             try:
@@ -469,7 +534,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._speed_window.clear()
         snapshot = backend.snapshot()
         if self._estimator is not None:
-            self._estimator.reset()
+            for impact in start.impacts:
+                self._estimator.update_impact(*impact)
             self._estimate_friction(snapshot)
         observation = self._observation(features, snapshot)
         info = self._info(features, snapshot, None, events=start.events, reason=None)
@@ -491,7 +557,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         features = self._physics.features()
         snapshot = self._backend.snapshot()
         if self._estimator is not None:
+            for impact in result.impacts:  # (what the period's velocity jumps say, first)
+                self._estimator.update_impact(*impact)
             self._estimate_friction(snapshot)
+        if self.adaptive is not None and result.steps:
+            self._adapt(snapshot)
         self._steps_walked += result.steps  # as hybrid.steps defines them
         progress = float(features.hip[0]) - self._hip_x
         self._hip_x = float(features.hip[0])
@@ -535,6 +605,11 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "steps_walked": self._steps_walked,
             "episode_over": self._episode_over,
             "speed_window": self._speed_window.get_state(),
+            "gait_index": self._gait_index,
+            "climbed_mu": self._climbed_mu,
+            "blending": self._blending,
+            "gait_phase_range": self._physics.gait_phase_range,
+            "friction_estimate": None if self._estimator is None else self._estimator.get_state(),
             "np_random": None if generator is None else generator.bit_generator.state,
         }
 
@@ -544,6 +619,12 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self._mu, self._start_x, self._hip_x = state["mu"], state["start_x"], state["hip_x"]
         self._steps_walked, self._episode_over = state["steps_walked"], state["episode_over"]
         self._speed_window.set_state(state["speed_window"])
+        if self.adaptive is not None:
+            self._use_gait(state["gait_index"])  # (the backend restored its parameters)
+        self._blending, self._climbed_mu = state["blending"], state["climbed_mu"]
+        self._physics.gait_phase_range = state["gait_phase_range"]
+        if self._estimator is not None:
+            self._estimator.set_state(state["friction_estimate"])
         if state["np_random"] is not None:
             self._np_random = np.random.Generator(np.random.PCG64())
             self._np_random.bit_generator.state = state["np_random"]
@@ -618,20 +699,74 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         return q, qd, stance
 
     def _estimate_friction(self, snapshot) -> None:
-        """Update the robot's friction estimate from what it measures now: the state, its
+        """Update the robot's friction estimate from what the robot measures now: the state, its
         accelerations, the torques it applies (per motor) and which feet are down."""
-        assert self._estimator is not None
         labelling = self._physics.biped.labellings[snapshot.stance_leg]
         torque = labelling.torques_to_mujoco(snapshot.torque)
         legs = (labelling.stance_leg, labelling.swing_leg)  # the order of foot_modes
         grounded = {
             leg: mode != "flight" for leg, mode in zip(legs, snapshot.foot_modes, strict=True)
         }
+        assert self._estimator is not None
         self._estimator.update(snapshot.q, snapshot.qd, snapshot.qdd, torque, grounded)
+
+    def _adapt(self, snapshot) -> None:
+        """The adaptive reference after a control period in which a step began (steps as
+        :mod:`slippery_biped_env.hybrid.steps` defines them): the gait for the step, from the
+        period's last sample on.
+
+        The choice waits for that sample, at most one control period after the touchdown,
+        because the impact instant cannot tell whether the new stance foot will slide: by the
+        period's end the estimate has seen it. With ``adaptive_oracle`` the gait is the one for
+        the friction under the new stance foot. Otherwise it goes by the robot's estimate,
+        cautiously. An episode starts as if on the lowest walkable mu of the library (the ice
+        gait: on unknown ground, the one that cannot slide further than planned) and, until a
+        foot has slid, climbs one walkable mu per step, since a step without a slide says the
+        ground gave what the gait asked. Once a slide has measured mu, the gait is the one for
+        the estimate: the measurement, raised by the force ratios of sticking feet (lower
+        bounds), and replaced by the next slide's.
+        A measurement does not decay: only a slide tells that the ground has changed, and a
+        drop shows itself at once as one.
+
+        A switch is blended over the rest of its step (:class:`~slippery_biped_env.control.
+        GaitBlend`): the new gait's constraints, reshaped to start from the current joint
+        angles; the next step runs the gait itself."""
+        assert self.adaptive is not None
+        if self.adaptive_oracle:
+            index = self.adaptive.select(snapshot.mu)
+        else:
+            assert self._estimator is not None
+            if self._estimator.last_measurement is None:  # one rung up the walkable mus
+                levels = self.adaptive.levels
+                rung = min(levels.index(self._climbed_mu) + 1, len(levels) - 1)
+                self._climbed_mu = levels[rung]
+                index = self.adaptive.select(self._climbed_mu)
+            else:
+                index = self.adaptive.select(self._estimator.estimate)
+        if index != self._gait_index:
+            self._use_gait(index)
+            alpha, p0, p1 = self._blend(
+                *self.gait.controller_gait(), snapshot.stance_leg, snapshot.q
+            )
+            self._backend.controller_parameters = self._parameter_maker(alpha, p0, p1)
+            self._physics.gait_phase_range = (p0, p1)
+            self._blending = True
+        elif self._blending:  # the blended step is over: the gait itself from here on
+            self._backend.controller_parameters = self._gait_parameters[index]
+            self._blending = False
+
+    def _use_gait(self, index: int) -> None:
+        """The adaptive reference's gait is ``index`` from now on (the caller sets the
+        backend's parameters: the gait's own, or a blend into it)."""
+        assert self.adaptive is not None
+        self._gait_index = index
+        self.gait = self.adaptive.gaits[index]
+        self._physics.gait_phase_range = (self.gait.p0, self.gait.p1)
 
     def _observation(self, features, snapshot) -> np.ndarray:
         friction: tuple[float, ...] = (snapshot.mu,) if self.observe_friction else ()
-        if self._estimator is not None:
+        if self.observe_friction_estimate:
+            assert self._estimator is not None
             friction += (self._estimator.estimate,)
         observation = self._task.observation(self._physics, features, friction)
         return np.clip(observation, self._observation_low, self._observation_high)
@@ -665,6 +800,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             "mcot_plus": mcot,
             "termination_reason": reason,
             **({} if self._estimator is None else {"friction_estimate": self._estimator.estimate}),
+            **({} if self.adaptive is None else {"gait": self.gait.name}),
         }
 
 

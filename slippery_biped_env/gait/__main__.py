@@ -2,6 +2,9 @@
 
     python -m slippery_biped_env.gait optimize --family sticky --speed 0.30
     python -m slippery_biped_env.gait library --family sticky
+    python -m slippery_biped_env.gait optimize --family slippery --speed 0.20 --mu 0.05 \
+        --candidates 3 --select-mu 0.07
+    python -m slippery_biped_env.gait analyse slippery-0.20-mu0.05 --mu 0.07 --output FILE
     python -m slippery_biped_env.gait show sticky-0.30
     python -m slippery_biped_env.gait reproduce --output-dir results/reproduction
 
@@ -10,6 +13,10 @@ stability in the hybrid simulator and writes it as JSON. ``library`` rebuilds th
 a family at the paper's speeds, one file at a time, so an interrupted run keeps what it finished;
 it writes to the user's gait directory (``--output-dir`` to choose another), never into the
 installed package.
+With ``--candidates N`` it solves the problem with N interval counts (N local optima) and keeps the
+one whose Poincare map under the sampled reference controller (``--select-controller``, 1 kHz)
+is most stable at ``--select-mu`` (:mod:`slippery_biped_env.gait.selection`). ``analyse`` adds
+that sampled analysis at a friction of choice to a gait file.
 ``reproduce`` checks the paper's claims in simulation and writes the table (markdown and JSON).
 """
 
@@ -21,6 +28,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.gait.gait import Gait
 from slippery_biped_env.gait.library import (
     FAMILIES,
@@ -33,6 +41,7 @@ from slippery_biped_env.gait.library import (
 from slippery_biped_env.gait.poincare import analyse_gait
 from slippery_biped_env.gait.problem import GaitProblem
 from slippery_biped_env.gait.reproduction import reproduce
+from slippery_biped_env.gait.selection import most_stable, sampled_stability
 from slippery_biped_env.gait.solve import GaitOptimizationError, solve_gait
 
 
@@ -41,6 +50,15 @@ def optimise(problem: GaitProblem, *, verbose: bool, analyse: bool) -> Gait:
     if analyse:
         gait.analysis["stability"] = analyse_gait(gait)
     return gait
+
+
+def candidate_intervals(intervals: int, count: int) -> list[int]:
+    """``count`` interval counts around ``intervals`` (each a transcription, a local optimum)."""
+    offsets = [0]
+    for step in range(4, 8 * count + 1, 4):
+        offsets += [-step, step]
+    counts = [intervals + d for d in offsets if intervals + d >= 8]
+    return counts[:count]
 
 
 def summary(gait: Gait) -> str:
@@ -54,18 +72,27 @@ def summary(gait: Gait) -> str:
         f"  solver: {solver.get('return_status')} in {solver.get('iterations')} iterations,"
         f" {solver.get('solve_time_s')} s",
     ]
-    stability = gait.analysis.get("stability")
-    if stability:
+    for key, label in (("stability", "continuous"), ("sampled_stability", "sampled")):
+        stability = gait.analysis.get(key)
+        if not stability:
+            continue
+        lines.append(f"  {label} reference at mu = {stability['mu']}:")
         for name in ("io", "pd"):
             result = stability[name]
             if not result.get("converged", True):
-                lines.append(f"  {name}: no stable fixed point found ({result['error']})")
+                lines.append(f"    {name}: no stable fixed point found ({result['error']})")
                 continue
             lines.append(
-                f"  {name}: max |multiplier| {result['max_multiplier']:.4f},"
+                f"    {name}: max |multiplier| {result['max_multiplier']:.4f},"
                 f" step {result['step_duration_s']:.4f} s,"
                 f" peak cone usage {result['peak_cone_usage']:.4f}"
             )
+    walkable = gait.analysis.get("walkable_mu")
+    if walkable:
+        lines.append(
+            f"  walks from mu = {walkable['pd']} (PD), {walkable['io']} (IO) on "
+            f"{walkable['env_id']} ({walkable['episodes_per_mu']} episodes per grid mu)"
+        )
     return "\n".join(lines)
 
 
@@ -82,6 +109,22 @@ def main(argv: list[str] | None = None) -> int:
     one.add_argument("--output", type=Path, default=None, help="gait file (default NAME.json)")
     one.add_argument("--no-analysis", action="store_true", help="skip the stability analysis")
     one.add_argument("--quiet", action="store_true", help="do not print IPOPT's iterations")
+    one.add_argument(
+        "--candidates",
+        type=int,
+        default=1,
+        help="local optima to choose from (interval counts around --intervals): the most "
+        "stable under the sampled reference at --select-mu is kept",
+    )
+    one.add_argument("--select-mu", type=float, default=None, help="friction of the selection")
+    one.add_argument("--select-controller", choices=REFERENCE_CONTROLLERS, default="pd")
+    check = commands.add_parser(
+        "analyse", help="add the sampled reference's stability at a friction to a gait file"
+    )
+    check.add_argument("gait", help="a gait's name or file")
+    check.add_argument("--mu", type=float, required=True, help="friction of the analysis")
+    check.add_argument("--reference-rate", type=float, default=1000.0, help="Hz (v2: 1000)")
+    check.add_argument("--output", type=Path, default=None, help="gait file (default NAME.json)")
     many = commands.add_parser("library", help="rebuild the shipped gaits of a family")
     many.add_argument("--family", choices=FAMILIES, default="sticky")
     many.add_argument("--intervals", type=int, default=32, help="as for optimize")
@@ -97,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     claims = commands.add_parser("reproduce", help="check the paper's claims in simulation")
     claims.add_argument("--speed", type=float, default=0.30, choices=PAPER_SPEEDS_MPS)
     claims.add_argument("--steps", type=int, default=30, help="steps each walking trial must take")
-    claims.add_argument("--controller", choices=("io", "pd"), default="io")
+    claims.add_argument("--controller", choices=REFERENCE_CONTROLLERS, default="io")
     claims.add_argument(
         "--reference-rate",
         type=float,
@@ -127,11 +170,37 @@ def main(argv: list[str] | None = None) -> int:
             print(f"saved {markdown} and {data}")
             if not table.all_hold:
                 print("some claims do not hold in simulation: see the table", file=sys.stderr)
+        elif args.command == "analyse":
+            if not args.mu > 0 or not args.reference_rate > 0:
+                parser.error("--mu and --reference-rate must be positive")
+            gait = load_gait(args.gait)
+            gait.analysis["sampled_stability"] = sampled_stability(
+                gait, args.mu, args.reference_rate
+            )
+            path = gait.save(args.output or Path(f"{gait.name}.json"))
+            print(summary(gait))
+            print(f"saved {path}")
         elif args.command == "optimize":
             if not args.speed > 0:
                 parser.error(f"--speed must be positive, not {args.speed}")
-            problem = shipped_problem(args.family, args.speed, args.mu, args.intervals)
-            gait = optimise(problem, verbose=not args.quiet, analyse=not args.no_analysis)
+            if args.candidates < 1:
+                parser.error(f"--candidates must be at least 1, not {args.candidates}")
+            if args.candidates > 1:
+                if args.select_mu is None or not args.select_mu > 0:
+                    parser.error("--candidates needs a positive --select-mu")
+                counts = candidate_intervals(args.intervals, args.candidates)
+                problems = [
+                    (f"{n} intervals", shipped_problem(args.family, args.speed, args.mu, n))
+                    for n in counts
+                ]
+                gait, _ = most_stable(
+                    problems, mu=args.select_mu, controller=args.select_controller
+                )
+                if not args.no_analysis:
+                    gait.analysis["stability"] = analyse_gait(gait)
+            else:
+                problem = shipped_problem(args.family, args.speed, args.mu, args.intervals)
+                gait = optimise(problem, verbose=not args.quiet, analyse=not args.no_analysis)
             path = gait.save(args.output or Path(f"{gait.name}.json"))
             print(summary(gait))
             print(f"saved {path}")

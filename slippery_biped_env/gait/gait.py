@@ -346,7 +346,27 @@ class _Reader:
             )
         if "stability" in analysis:
             self.stability("analysis.stability", n)
+        if "sampled_stability" in analysis:
+            self.stability("analysis.sampled_stability", n)
+            self.number("analysis.sampled_stability.reference_rate_hz", positive=True)
+        if "walkable_mu" in analysis:
+            self.walkable_mu("analysis.walkable_mu")
         return analysis
+
+    def walkable_mu(self, key: str) -> None:
+        """The measured walkable range: per reference controller the lowest grid mu from which
+        the gait walks (a positive number, or null for none), and how it was measured."""
+        self.get(key, dict)
+        for controller in REFERENCE_CONTROLLERS:
+            if self._lookup(f"{key}.{controller}") is not None:
+                self.number(f"{key}.{controller}", positive=True)
+        self.number(f"{key}.walk_rate", positive=True)
+        self.array(f"{key}.grid", 1)
+        self.get(f"{key}.episodes_per_mu", int)
+        self.number(f"{key}.seconds", positive=True)
+        self.get(f"{key}.env_id", str)
+        self.number(f"{key}.reference_rate_hz", positive=True)
+        self.get(f"{key}.version", str)
 
     def stability(self, key: str, n: int) -> None:
         """A stability record as :func:`~slippery_biped_env.gait.poincare.analyse_gait` writes."""

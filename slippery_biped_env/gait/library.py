@@ -17,7 +17,9 @@ from slippery_biped_env.gait.gait import Gait
 from slippery_biped_env.gait.problem import GaitProblem
 
 __all__ = [
+    "DESIGN_MU",
     "FAMILIES",
+    "INDEX_PATH",
     "LIBRARY_DIR",
     "PAPER_SPEEDS_MPS",
     "available_gaits",
@@ -29,28 +31,38 @@ __all__ = [
 ]
 
 LIBRARY_DIR = Path(__file__).resolve().parent / "library"
+#: The library index: per shipped gait, controller and grid mu, the walk rate and the speed and
+#: MCOT+ it settles to, with the package version, env and reference rate they were measured on
+#: (figures of a simulator version: next to the gait files, not inside them).
+#: ``benchmarks/gait_library.py --record`` writes it.
+INDEX_PATH = LIBRARY_DIR / "index.json"
 
 #: The treadmill speeds of the paper's experiments.
 PAPER_SPEEDS_MPS = (0.26, 0.30, 0.38, 0.42)
 
-#: The gait families that ship, one gait per paper speed each.
+#: The gait families that ship: one gait per paper speed each, and low-friction slippery gaits.
 FAMILIES = ("sticky", "slippery")
+#: Each family's default design friction (dry ground; the paper's lubricated floor).
+DESIGN_MU = {"sticky": 1.0, "slippery": 0.1}
 
 
 def shipped_problem(
     family: str, speed: float, mu: float | None = None, intervals: int = 32
 ) -> GaitProblem:
     """The problem a shipped gait solves: sticky (design mu 1.0) or slippery (design mu 0.1,
-    3 cm slip per step; its slip phase gets half the intervals of the stick phase)."""
+    3 cm slip per step; its slip phase gets half the intervals of the stick phase). A design mu
+    other than the family's is part of the name: ``slippery-0.30-mu0.05``."""
+    if family not in DESIGN_MU:
+        raise ValueError(f"unknown gait family {family!r}: choose one of {FAMILIES}")
+    design_mu = DESIGN_MU[family] if mu is None else float(mu)
+    name = f"{family}-{speed:.2f}"
+    if design_mu != DESIGN_MU[family]:
+        name += f"-mu{design_mu:.2f}"
     if family == "sticky":
-        return GaitProblem.sticky(speed, design_mu=1.0 if mu is None else mu, intervals=intervals)
-    if family == "slippery":
-        return GaitProblem.slippery(
-            speed,
-            design_mu=0.1 if mu is None else mu,
-            intervals=(max(2, intervals // 2), intervals),
-        )
-    raise ValueError(f"unknown gait family {family!r}: choose one of {FAMILIES}")
+        return GaitProblem.sticky(speed, design_mu=design_mu, intervals=intervals, name=name)
+    return GaitProblem.slippery(
+        speed, design_mu=design_mu, intervals=(max(2, intervals // 2), intervals), name=name
+    )
 
 
 def user_gait_directory() -> Path:
@@ -63,7 +75,11 @@ def user_gait_directory() -> Path:
 
 def _named(directory: Path) -> dict[str, Path]:
     try:
-        return {path.stem: path for path in directory.glob("*.json") if path.is_file()}
+        return {
+            path.stem: path
+            for path in directory.glob("*.json")
+            if path.is_file() and path.name != INDEX_PATH.name
+        }
     except OSError:  # an unreadable user directory holds no gaits
         return {}
 

@@ -76,8 +76,26 @@ def test_a_slide_replaces_what_sticking_had_raised(amber, phases):
     estimator = FrictionEstimator(amber, prior=0.01)
     estimator.update(*phases["slip"][0])
     assert estimator.update(*phases["stick"][0]) == pytest.approx(MU, rel=1e-9)
-    estimator.estimate = 0.8
-    assert estimator.update(*phases["slip"][0]) == pytest.approx(MU, rel=1e-9)
+    high = FrictionEstimator(amber, prior=0.8)
+    assert high.update(*phases["stick"][0]) == 0.8  # a bound below: still too high
+    assert high.update(*phases["slip"][0]) == pytest.approx(MU, rel=1e-9)
+
+
+def test_each_foot_keeps_its_own_ground_and_the_estimate_is_the_lowest(amber, phases):
+    """On a patch boundary: a slide of one foot on low friction is not undone by the other
+    foot's higher ratio (a trailing foot on dry ground)."""
+    estimator = FrictionEstimator(amber, prior=1.0)
+    (q, qd, qdd, torque, grounded), stance_leg, _ = phases["slip"]
+    estimator.update(q, qd, qdd, torque, grounded)
+    other = next(leg for leg in amber.leg_names if leg != stance_leg)
+    estimator._by_leg[other] = 0.9  # what the other foot had said: dry ground
+    assert estimator.estimate == pytest.approx(MU, rel=1e-9)
+    assert set(estimator.by_leg) == {stance_leg, other}
+    state = estimator.get_state()
+    estimator.reset()
+    assert estimator.estimate == 1.0 and estimator.last_measurement is None
+    estimator.set_state(state)
+    assert estimator.estimate == pytest.approx(MU, rel=1e-9)
 
 
 def test_no_grounded_foot_leaves_the_estimate_and_bad_settings_are_named(amber, phases):
@@ -88,3 +106,36 @@ def test_no_grounded_foot_leaves_the_estimate_and_bad_settings_are_named(amber, 
         FrictionEstimator(amber, prior=0.0)
     with pytest.raises(ValueError, match="slip_speed_mps"):
         FrictionEstimator(amber, slip_speed_mps=-1.0)
+
+
+@pytest.mark.parametrize(("mu", "slides"), [(MU, True), (1.0, False)])
+def test_an_impact_is_read_from_its_velocity_jump(amber, mu, slides):
+    """The slippery gait's touchdown: on its design mu a slipping impact, whose impulse ratio is
+    mu exactly; on dry ground a sticking one, whose ratio only bounds mu from below."""
+    gait = load_gait("slippery-0.30")
+    sim = HybridSimulator(amber, gait.reference_controller("pd"), friction=mu)
+    events = sim.reset_at_touchdown(*gait.pre_impact, gait.stance_leg)
+    (impact,) = [event for event in events if event.is_impact]
+    assert (impact.domain_after.kind == "slip") == slides
+    grounded = {leg: leg == impact.stance_after for leg in amber.leg_names}
+    estimator = FrictionEstimator(amber, prior=0.01)
+    estimate = estimator.update_impact(impact.q_after, impact.qd_before, impact.qd_after, grounded)
+    ratio = abs(impact.impulse[0]) / impact.impulse[1]
+    assert estimate == pytest.approx(ratio, rel=1e-8)
+    if slides:
+        assert estimate == pytest.approx(MU, rel=1e-9)
+        assert estimator.last_measurement == estimate
+    else:
+        assert estimate < mu and estimator.last_measurement is None
+
+
+def test_an_impact_that_leaves_both_feet_down_is_not_read(amber):
+    gait = load_gait("slippery-0.30")
+    sim = HybridSimulator(amber, gait.reference_controller("pd"), friction=MU)
+    (impact,) = [
+        e for e in sim.reset_at_touchdown(*gait.pre_impact, gait.stance_leg) if e.is_impact
+    ]
+    estimator = FrictionEstimator(amber, prior=0.5)
+    both = dict.fromkeys(amber.leg_names, True)
+    assert estimator.update_impact(impact.q_after, impact.qd_before, impact.qd_after, both) == 0.5
+    assert estimator.last_measurement is None

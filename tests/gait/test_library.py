@@ -1,4 +1,4 @@
-"""The shipped sticky gaits: they load by name, walk, and their stored stability is true."""
+"""The shipped gaits: they load by name, walk, and their stored stability is true."""
 
 from __future__ import annotations
 
@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 from slippery_biped_env.control import InputOutputLinearizing, OutputPD
-from slippery_biped_env.gait import PAPER_SPEEDS_MPS, PoincareMap, available_gaits, load_gait
-from slippery_biped_env.hybrid import HybridSimulator
+from slippery_biped_env.gait import (
+    PAPER_SPEEDS_MPS,
+    PoincareMap,
+    available_gaits,
+    load_gait,
+    shipped_gaits,
+)
+from slippery_biped_env.hybrid import HybridSimulator, SampleClock
 
 STICKY = [f"sticky-{speed:.2f}" for speed in PAPER_SPEEDS_MPS]
 
@@ -70,3 +76,34 @@ def test_stored_multipliers_are_stable_and_recomputed(amber, simulators, name):
         assert result.max_multiplier == pytest.approx(stored["max_multiplier"], abs=1e-4)
         np.testing.assert_allclose(result.fixed_point, stored["fixed_point"], atol=1e-7)
     assert 0 < stability["orbit_peak_cone_usage"] < gait.design_mu
+
+
+def _sampled():
+    for name in shipped_gaits():
+        if "sampled_stability" in load_gait(name).analysis:
+            yield name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(_sampled()))
+def test_stored_sampled_multipliers_are_recomputed_and_stable_where_the_gait_walks(amber, name):
+    """The low-friction gaits' stability under the sampled reference of SlipperyBiped-v2, at a
+    friction where they walk: the stored fixed point and multipliers are what the map gives
+    now, and the map is stable under every controller that walks there."""
+    gait = load_gait(name)
+    stored = gait.analysis["sampled_stability"]
+    walkable = gait.analysis["walkable_mu"]
+    clock = SampleClock.from_rate(stored["reference_rate_hz"])
+    for kind in ("io", "pd"):
+        if not stored[kind].get("converged", True):
+            assert walkable[kind] is None or walkable[kind] > stored["mu"], (kind, stored[kind])
+            continue
+        controller = gait.reference_controller(kind, pd_gains=tuple(stored["pd_gains"]))
+        sim = HybridSimulator(
+            amber, controller, friction=stored["mu"], tolerance=1e-11, sample_clock=clock
+        )
+        result = PoincareMap(sim).analyse(*gait.pre_impact)
+        assert result.max_multiplier == pytest.approx(stored[kind]["max_multiplier"], abs=1e-4)
+        np.testing.assert_allclose(result.fixed_point, stored[kind]["fixed_point"], atol=1e-7)
+        if walkable[kind] is not None and walkable[kind] <= stored["mu"]:
+            assert result.max_multiplier < 1.0, (kind, result.max_multiplier)
