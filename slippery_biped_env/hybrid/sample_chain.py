@@ -25,7 +25,9 @@ nothing but step:
   loop would take shorter steps);
 * every state and torque finite.
 
-It returns how many intervals it kept and the values after them. The schedule and the step-length
+Every interval after the first is a conditional call: once one is not kept (or the end is
+reached) the rest are skipped, so a chain costs what it keeps, not its ``slots``. It returns how
+many intervals it kept and the values after them. The schedule and the step-length
 rule are the Python loop's own functions, evaluated symbolically (:mod:`.arithmetic`), and the
 step is composed from the very pieces of the loop's compiled functions (the domain's right-hand
 side with its guards, its Dormand-Prince core, the controller's reference expression), so a kept
@@ -73,6 +75,8 @@ _CHAIN_INPUTS = (
     "reference_sigma",
     "reference_mode",
 )
+#: The reference's inputs after (q, qd), among those.
+_REFERENCE_INPUTS = ("reference_p", "reference_mu", "reference_sigma", "reference_mode")
 #: Its outputs.
 _CHAIN_OUTPUTS = (
     "intervals",
@@ -234,28 +238,19 @@ def _chain(
     end_time, residual = extra["end_time"], extra["residual"]
     held_index = names.index("v")
 
-    # Running values of the loop (``kept``: 1 while every interval so far was kept).
-    x, time, next_sample = x0, extra["time"], extra["next_sample"]
-    step_length, sample = extra["step_length"], extra["reference"]
-    kept, intervals = ca.MX(1), ca.MX(0)
-    guards_kept = ca.MX.zeros(core.size1_out(core.index_out("guards")))
-    next_kept = next_sample
-    for k in range(slots):
+    reference_inputs = [extra[label] for label in _REFERENCE_INPUTS]
+
+    def interval(values: list[ca.MX], first: bool) -> list[ca.MX]:
+        """One sample interval: the running values after it (unchanged once not ``kept``)."""
+        x, time, next_sample, step_length, sample, kept, intervals, guards_kept, next_kept = values
         live = ca.logic_and(kept, ca.logic_not(reached(time, end_time, ops)))
         length = clock.interval_end(next_sample, end_time, ops) - time
         h = ops.select(live, length, 0.0)
-        if k:  # every interval after the first starts with a sample
-            torque = reference(
-                x[:n],
-                x[n : 2 * n],
-                extra["reference_p"],
-                extra["reference_mu"],
-                extra["reference_sigma"],
-                extra["reference_mode"],
-            )
-            held = torque + residual
-        else:
+        if first:  # the held input, its sample taken already
             torque, held = sample, inputs[held_index]
+        else:  # every later interval starts with a sample
+            torque = reference(x[:n], x[n : 2 * n], *reference_inputs)
+            held = torque + residual
         arguments = list(inputs)
         arguments[held_index] = held
         derivative, at_start = rhs(x, *arguments)
@@ -279,6 +274,36 @@ def _chain(
         due = clock.is_due(next_sample, time)
         next_sample = ops.select(ca.logic_and(kept, due), time + clock.period_s, next_sample)
         kept = ca.logic_and(kept, due)  # not due: the caller's interval ended before a sample
+        return [x, time, next_sample, step_length, sample, kept, intervals, guards_kept, next_kept]
+
+    # Running values of the loop (``kept``: 1 while every interval so far was kept).
+    values = [
+        x0,
+        extra["time"],
+        extra["next_sample"],
+        extra["step_length"],
+        extra["reference"],
+        ca.MX(1),
+        ca.MX(0),
+        ca.MX.zeros(core.size1_out(core.index_out("guards"))),
+        extra["next_sample"],
+    ]
+    values = interval(values, first=True)
+    if slots > 1:
+        # Every later interval is one function, called only while the chain is live (kept so
+        # far, its end not reached): a chain that stops at an event, or ends before its last
+        # slot, costs no more than what it kept. An interval that is not live leaves the running
+        # values as they are (all but ``kept``, which only later intervals read, and they are not
+        # live either), so skipping it (the identity) gives the chain's outputs unchanged.
+        running = [ca.MX.sym(f"v{i}", value.sparsity()) for i, value in enumerate(values)]
+        constants = [*inputs, tol, *extra.values()]
+        body = ca.Function("interval", [*running, *constants], interval(running, first=False))
+        skip = ca.Function("skip", [*running, *constants], running)
+        later = ca.Function.conditional("later_interval", [skip], body)
+        for _ in range(slots - 1):
+            live = ca.logic_and(values[5], ca.logic_not(reached(values[1], end_time, ops)))
+            values = later(live, *values, *constants)
+    x, time, _, step_length, sample, _, intervals, guards_kept, next_kept = values
     return ca.Function(
         f"{functions.stance_leg}_{functions.kind}_{name}",
         [x0, *inputs, tol, *extra.values()],
