@@ -170,14 +170,25 @@ class MujocoBackend:
             # they let a foot that hovers a fraction of a millimetre count as in contact.
             model.geom_margin[geom] = model.geom_gap[geom] = settings.contact_distance_m
         self.model, self.data = model, mujoco.MjData(model)
-        #: Velocity index of each actuator's joint (MuJoCo actuator order).
-        self._actuated_dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
+        #: Foot index of each foot geom, and each stance foot's actuator order (stance order).
+        self._foot_of_geom = {int(geom): foot for foot, geom in enumerate(self._foot_geoms)}
+        self._orders = [biped.labellings[leg].actuator_order for leg in biped.leg_names]
+        self._timestep_s = settings.timestep_s
+        #: MuJoCo's count of bad accelerations (a live view into ``data``).
+        self._bad_qacc = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        #: Velocity index of each actuator's joint (MuJoCo actuator order), a slice if they are
+        #: consecutive (reading one is cheaper).
+        dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
+        consecutive = (np.diff(dofs) == 1).all()
+        self._actuated_dofs = slice(int(dofs[0]), int(dofs[-1]) + 1) if consecutive else dofs
         self._substeps_per_s = 1.0 / settings.timestep_s
         self._reference = ReferenceTorque(biped, controller, controller.default_parameters())
         # the exact impact law, for starts (no controller acts at the impact instant itself)
         self._starter = HybridBackend(biped, controller)
-        self._field = FrictionField(1.0)
+        self._set_field(FrictionField(1.0))
         self._limits = biped.torque_limits
+        #: (low, high) torque limits of each stance foot's actuators in its stance order, N m.
+        self._stance_limits = [(self._limits[o, 0], self._limits[o, 1]) for o in self._orders]
         self._velocity = np.zeros(6)
         self._force = np.zeros(6)
         self._begin(np.zeros(biped.n), np.zeros(biped.n), biped.leg_names[0])
@@ -210,7 +221,7 @@ class MujocoBackend:
     # ----------------------------------------------------------------- the interface
 
     def set_ground(self, field: FrictionField) -> None:
-        self._field = field
+        self._set_field(field)
         self._starter.set_ground(field)
 
     def start_at_touchdown(
@@ -257,12 +268,11 @@ class MujocoBackend:
         return {
             "mujoco": physics,
             "stance": self._stance,
-            "contact": self._contact.copy(),
+            "contact": list(self._contact),
             "left_ground_s": self._left_ground_s.copy(),
             "modes": list(self._modes),
             "forces": self._forces.copy(),
-            "torque": self._torque.copy(),
-            "reference_torque": self._reference_torque.copy(),
+            "torque_stance": self._torque_stance,
             "reference_motor": self._reference_motor.copy(),
             "reference_raw": self._reference_raw.copy(),
             "since_sample": self._since_sample,
@@ -280,12 +290,11 @@ class MujocoBackend:
         mujoco.mj_setState(self.model, self.data, physics, spec)
         mujoco.mj_forward(self.model, self.data)  # derived quantities of the restored state
         self._stance = int(state["stance"])
-        self._contact = state["contact"].copy()
+        self._contact = [bool(flag) for flag in state["contact"]]
         self._left_ground_s = state["left_ground_s"].copy()
         self._modes = list(state["modes"])
         self._forces = state["forces"].copy()
-        self._torque = state["torque"].copy()
-        self._reference_torque = state["reference_torque"].copy()
+        self._torque_stance = state["torque_stance"]
         self._reference_motor = state["reference_motor"].copy()
         self._reference_raw = state["reference_raw"].copy()
         self._since_sample: int | None = state["since_sample"]
@@ -296,7 +305,7 @@ class MujocoBackend:
     def snapshot(self) -> Snapshot:
         stance, other = self._stance, 1 - self._stance
         modes = (self._modes[stance], self._modes[other])
-        domain = "double" if self._contact.all() else modes[0]
+        domain = "double" if all(self._contact) else modes[0]
         return Snapshot(
             q=self.q,
             qd=self.qd,
@@ -306,8 +315,8 @@ class MujocoBackend:
             foot_modes=modes,
             mu=self._field.mu_at(float(self.data.site_xpos[self._foot_sites[stance], 0])),
             contact_forces=self._forces[[stance, other]].copy(),
-            torque=self._torque.copy(),
-            reference_torque=self._reference_torque.copy(),
+            torque=self._applied_torque(),
+            reference_torque=self._reference_torque(),
             totals={**self._totals, "impact_loss": math.nan},
         )
 
@@ -319,33 +328,56 @@ class MujocoBackend:
         data.qpos[:], data.qvel[:] = q, qd
         mujoco.mj_forward(self.model, data)
         self._stance = self.biped.leg_names.index(stance_leg)
-        self._contact = np.array([True, True])  # the landing foot down, the other just leaving
+        self._contact = [True, True]  # the landing foot down, the other just leaving
         self._left_ground_s = np.zeros(2)  # when each foot last left the ground
         self._modes = ["stick", "stick"]
         self._forces = np.zeros((2, 2))
-        self._torque = np.zeros(len(self._limits))
-        self._reference_torque = np.zeros(len(self._limits))
+        self._torque_stance: int | None = None  # the stance foot of the last mj_step
         self._reference_motor = np.zeros(len(self._limits))  # the last sample, per motor
         self._reference_raw = np.zeros(len(self._limits))  # ... before saturation
         self._since_sample = None  # mj_steps since the last sample (None: at the start)
         self._totals = dict.fromkeys(_TOTALS, 0.0)
         self._read_contacts(report=None)
 
+    def _set_field(self, field: FrictionField) -> None:
+        """The ground from now on. Without patches the friction under the feet never changes,
+        so it is set here once rather than before every ``mj_step``."""
+        self._field = field
+        if not field.patches:
+            self.model.geom_friction[self._foot_geoms, 0] = field.mu_at(0.0)
+
+    def _applied_torque(self) -> np.ndarray:
+        """The torques of the last ``mj_step`` in its stance order (N m; zero before the first):
+        ``data.ctrl`` changes only at samples and new actions, so it is read here, not at every
+        step."""
+        if self._torque_stance is None:
+            return np.zeros(len(self._limits))
+        return self.data.ctrl[self._orders[self._torque_stance]]
+
+    def _reference_torque(self) -> np.ndarray:
+        """The reference part of :meth:`_applied_torque` (its last sample, saturated)."""
+        if self._torque_stance is None:
+            return np.zeros(len(self._limits))
+        return self._reference_motor[self._orders[self._torque_stance]]
+
     def _substep(self, held: np.ndarray, report: StepReport) -> bool:
         """One ``mj_step`` with the controller at its start (at a sample, if sampled); False on a
-        non-finite state. ``held`` is in stance order when continuous, per motor when sampled."""
+        non-finite state. ``held`` is in stance order when continuous, per motor when sampled.
+
+        This is the backend's inner loop, run 2,000 times a simulated second, so it does in
+        Python only what changes from step to step (see :meth:`_set_field`,
+        :meth:`_applied_torque`)."""
         model, data = self.model, self.data
-        for foot, geom in enumerate(self._foot_geoms):  # the friction under each foot
-            model.geom_friction[geom, 0] = self._field.mu_at(
-                float(data.site_xpos[self._foot_sites[foot], 0])
-            )
+        if self._field.patches:  # the friction under each foot
+            for foot, geom in enumerate(self._foot_geoms):
+                model.geom_friction[geom, 0] = self._field.mu_at(
+                    float(data.site_xpos[self._foot_sites[foot], 0])
+                )
         mujoco.mj_step1(model, data)  # kinematics and collisions at the current state
         stance_before = self._stance
         foot_speed = self._read_contacts(report)
         stance = self._stance
-        leg = self.biped.leg_names[stance]
-        labelling = self.biped.labellings[leg]
-        order = labelling.actuator_order
+        order = self._orders[stance]
         clock = self.sample_clock
         since = self._since_sample
         sample = (
@@ -355,53 +387,89 @@ class MujocoBackend:
             or (clock.resample_at_impact and stance != stance_before)
         )
         if sample:
+            leg = self.biped.leg_names[stance]
             mode = self._modes[stance]
             mu = float(model.geom_friction[self._foot_geoms[stance], 0])
             sigma = 1.0 if foot_speed[stance] >= 0 else -1.0
             reference = self._reference(leg, data.qpos, data.qvel, mu, mode, sigma)
-            limits = self._limits[order]
-            self._reference_motor[order] = np.clip(reference, limits[:, 0], limits[:, 1])
+            low, high = self._stance_limits[stance]
+            self._reference_motor[order] = np.minimum(np.maximum(reference, low), high)
             self._reference_raw[order] = reference
             stance_held = held if clock is None else held[order]
-            data.ctrl[order] = np.clip(reference + stance_held, limits[:, 0], limits[:, 1])
+            data.ctrl[order] = np.minimum(np.maximum(reference + stance_held, low), high)
             since = 0
         self._since_sample = (since or 0) + 1
-        self._reference_torque = self._reference_motor[order]
-        self._torque = data.ctrl[order].copy()
-        joint_velocity = data.qvel[self._actuated_dofs]
+        self._torque_stance = stance
+        joint_velocity = data.qvel[self._actuated_dofs].tolist()  # (before the step moves it)
         mujoco.mj_step2(model, data)
-        if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+        # (A sum is NaN or infinite when an entry is, and stays finite for any state MuJoCo
+        # itself accepts, whose entries are below 1e10; summed in Python, it is one call.)
+        if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
             return False
-        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        if self._bad_qacc.number > 0:
             return False
-        dt = model.opt.timestep
-        power = data.ctrl * joint_velocity
+        dt = self._timestep_s
+        motor_power = positive_power = 0.0  # W, summed over the motors in order
+        for torque, velocity in zip(data.ctrl.tolist(), joint_velocity, strict=True):
+            motor_power += torque * velocity
+            positive_power += max(torque * velocity, 0.0)
         totals = self._totals
-        totals["motor_work"] += float(power.sum()) * dt
-        totals["positive_work"] += float(np.maximum(power, 0.0).sum()) * dt
-        forces = self._contact_forces()
-        self._forces = forces
-        for foot in range(2):
-            if self._contact[foot]:
-                totals["friction_work"] += abs(forces[foot, 0] * foot_speed[foot]) * dt
-                if self._modes[foot] == "slip":
-                    totals["slip_distance"] += abs(foot_speed[foot]) * dt
+        totals["motor_work"] += motor_power * dt
+        totals["positive_work"] += positive_power * dt
+        if data.ncon:
+            forces = self._contact_forces()
+            for foot in range(2):
+                if self._contact[foot]:
+                    totals["friction_work"] += abs(forces[foot][0] * foot_speed[foot]) * dt
+                    if self._modes[foot] == "slip":
+                        totals["slip_distance"] += abs(foot_speed[foot]) * dt
+            self._forces = np.array(forces)
+        elif self._forces.any():
+            self._forces = np.zeros((2, 2))
         return True
 
-    def _read_contacts(self, report: StepReport | None) -> np.ndarray:
+    def _read_contacts(self, report: StepReport | None) -> list[float]:
         """Contact flags, modes and the stance foot from the current collisions; returns each
         foot's horizontal velocity (m/s)."""
         model, data = self.model, self.data
-        contact = np.zeros(2, dtype=bool)
-        for i in range(data.ncon):
-            geoms = (int(data.contact.geom1[i]), int(data.contact.geom2[i]))
-            if self._floor in geoms and data.contact.dist[i] <= self.settings.contact_distance_m:
-                contact |= (self._foot_geoms == geoms[0]) | (self._foot_geoms == geoms[1])
-        speed = np.zeros(2)
-        for foot, site in enumerate(self._foot_sites):
+        contact = [False, False]
+        if data.ncon:
+            found = data.contact
+            first, second, distance = found.geom1, found.geom2, found.dist
+            floor, feet, reach = self._floor, self._foot_of_geom, self.settings.contact_distance_m
+            for i in range(data.ncon):
+                a, b = int(first[i]), int(second[i])
+                if floor in (a, b) and distance[i] <= reach:
+                    for geom in (a, b):
+                        if geom in feet:
+                            contact[feet[geom]] = True
+        speed = []
+        for site in self._foot_sites:
             mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, site, self._velocity, 0)
-            speed[foot] = self._velocity[3]
-        time = float(data.time)
+            speed.append(float(self._velocity[3]))
+        if contact != self._contact:
+            self._contact_edges(contact, float(data.time), report)
+        slip_speed = self.settings.slip_speed_mps
+        for foot in range(2):
+            if not contact[foot]:
+                mode = "flight"
+            elif abs(speed[foot]) > slip_speed:
+                mode = "slip"
+            else:
+                mode = "stick"
+            before = self._modes[foot]
+            if mode != before:
+                if report is not None and "flight" not in (mode, before):
+                    legs = self.biped.leg_names
+                    report.events.append(
+                        {"time": float(data.time), "edge": f"{before}->{mode}:{legs[foot]}"}
+                    )
+                self._modes[foot] = mode
+        return speed
+
+    def _contact_edges(self, contact: list[bool], time: float, report: StepReport | None) -> None:
+        """Touchdowns (a step, once the swing foot has been up ``min_swing_s``), other contacts
+        and liftoffs, as the contact flags change to ``contact``."""
         legs = self.biped.leg_names
         for foot in range(2):
             if contact[foot] and not self._contact[foot] and report is not None:
@@ -417,46 +485,32 @@ class MujocoBackend:
                 if report is not None:
                     report.events.append({"time": time, "edge": f"liftoff:{legs[foot]}"})
         self._contact = contact
-        for foot in range(2):
-            if not contact[foot]:
-                mode = "flight"
-            elif abs(speed[foot]) > self.settings.slip_speed_mps:
-                mode = "slip"
-            else:
-                mode = "stick"
-            if (
-                report is not None
-                and mode != self._modes[foot]
-                and "flight"
-                not in (
-                    mode,
-                    self._modes[foot],
-                )
-            ):
-                report.events.append(
-                    {"time": time, "edge": f"{self._modes[foot]}->{mode}:{legs[foot]}"}
-                )
-            self._modes[foot] = mode
-        return speed
 
-    def _contact_forces(self) -> np.ndarray:
-        """(lambda_x, lambda_z) on each foot from the floor, world frame, N."""
+    def _contact_forces(self) -> list[list[float]]:
+        """(lambda_x, lambda_z) on each foot from the floor, world frame, N (plain floats: two
+        components of two feet are cheaper in Python than in numpy)."""
         model, data = self.model, self.data
-        forces = np.zeros((2, 2))
+        forces = [[0.0, 0.0], [0.0, 0.0]]
+        found = data.contact
+        first, second, frames = found.geom1, found.geom2, found.frame
+        floor, force = self._floor, self._force
         for i in range(data.ncon):
-            geoms = (int(data.contact.geom1[i]), int(data.contact.geom2[i]))
-            if self._floor not in geoms:
+            a, b = int(first[i]), int(second[i])
+            if floor not in (a, b):
                 continue
-            other = geoms[1] if geoms[0] == self._floor else geoms[0]
-            matches = np.flatnonzero(self._foot_geoms == other)
-            if matches.size == 0:
+            foot = self._foot_of_geom.get(b if a == floor else a)
+            if foot is None:
                 continue
-            mujoco.mj_contactForce(model, data, i, self._force)
-            frame = data.contact.frame[i].reshape(3, 3)
-            world = frame.T @ self._force[:3]  # on geom2, from geom1
-            if geoms[0] != self._floor:
-                world = -world
-            forces[matches[0]] += world[[0, 2]]
+            mujoco.mj_contactForce(model, data, i, force)
+            # The force on geom2 from geom1 in the contact frame, whose rows (normal, tangents)
+            # are frame[0:3], frame[3:6], frame[6:9]: world = frame^T force.
+            frame, (normal, tangent, binormal) = frames[i].tolist(), force[:3].tolist()
+            x = frame[0] * normal + frame[3] * tangent + frame[6] * binormal
+            z = frame[2] * normal + frame[5] * tangent + frame[8] * binormal
+            if a != floor:
+                x, z = -x, -z
+            forces[foot][0] += x
+            forces[foot][1] += z
         return forces
 
 
