@@ -294,7 +294,7 @@ class MujocoBackend:
         self._left_ground_s = state["left_ground_s"].copy()
         self._modes = list(state["modes"])
         self._forces = state["forces"].copy()
-        self._torque_stance = state["torque_stance"]
+        self._torque_stance: int | None = state["torque_stance"]
         self._reference_motor = state["reference_motor"].copy()
         self._reference_raw = state["reference_raw"].copy()
         self._since_sample: int | None = state["since_sample"]
@@ -332,7 +332,7 @@ class MujocoBackend:
         self._left_ground_s = np.zeros(2)  # when each foot last left the ground
         self._modes = ["stick", "stick"]
         self._forces = np.zeros((2, 2))
-        self._torque_stance: int | None = None  # the stance foot of the last mj_step
+        self._torque_stance = None  # the stance foot of the last mj_step
         self._reference_motor = np.zeros(len(self._limits))  # the last sample, per motor
         self._reference_raw = np.zeros(len(self._limits))  # ... before saturation
         self._since_sample = None  # mj_steps since the last sample (None: at the start)

@@ -2,13 +2,16 @@
 
 Following dm_control's split, the task (observation, reward, termination) never indexes raw
 arrays: it asks this object for the hip position, the torso pitch, the phase, the knee heights.
-One compiled function per stance leg evaluates all those kinematic features at once, so an env step
-costs one call for them beyond the simulator's own.
+One compiled function per stance leg evaluates all those kinematic features at once, into one flat
+vector, so an env step costs one call for them beyond the simulator's own; they are handed on as
+plain floats, because the task reads a handful of numbers from them, which Python does faster than
+numpy does on arrays this small.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import mujoco
@@ -25,14 +28,27 @@ __all__ = ["Features", "WalkerPhysics"]
 class Features:
     """Kinematic features of the current state (m, m/s, rad)."""
 
-    hip: np.ndarray  # (x, z)
-    hip_velocity: np.ndarray  # (xd, zd)
+    hip: tuple[float, float]  # (x, z)
+    hip_velocity: tuple[float, float]  # (xd, zd)
     phase_position: float  # p(q), the phase variable's position
-    knee_heights: np.ndarray  # (stance, swing)
+    knee_heights: tuple[float, float]  # (stance, swing)
     torso_top_height: float
     energy: float  # J, kinetic + potential
-    q_stance: np.ndarray  # generalised coordinates in stance order
-    qd_stance: np.ndarray
+    q_stance: tuple[float, ...]  # generalised coordinates in stance order
+    qd_stance: tuple[float, ...]
+
+
+#: Where each feature lies in the compiled function's flat output: (field, size), in order.
+_LAYOUT = (
+    ("hip", 2),
+    ("hip_velocity", 2),
+    ("phase_position", 1),
+    ("knee_heights", 2),
+    ("torso_top_height", 1),
+    ("energy", 1),
+    ("q_stance", None),  # (the biped's n)
+    ("qd_stance", None),
+)
 
 
 class WalkerPhysics:
@@ -49,13 +65,13 @@ class WalkerPhysics:
         joints = {j.dof: j for body in biped.tree.bodies for j in body.joints}
         #: Per stance leg, (low, high) ranges of the actuated joints in stance order (rad): the
         #: testbed's limits; +-inf where the model sets none.
-        self.joint_ranges: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self.joint_ranges: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
         for stance in biped.leg_names:
             dofs = biped.labellings[stance].actuated_dofs
             ranges = np.array(
                 [joints[d].range if joints[d].limited else (-np.inf, np.inf) for d in dofs]
             )
-            self.joint_ranges[stance] = (ranges[:, 0], ranges[:, 1])
+            self.joint_ranges[stance] = (tuple(ranges[:, 0].tolist()), tuple(ranges[:, 1].tolist()))
         self.n_base = biped.labellings[biped.leg_names[0]].n_base
         model = biped.mjmodel
         top = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "torso_top")
@@ -70,24 +86,30 @@ class WalkerPhysics:
             swing = labelling.swing_leg
             knees = [self._knee(stance), self._knee(swing)]
             hip = s.feet[stance].hip_position
+            parts = [
+                hip,
+                ca.jacobian(hip, s.q) @ s.qd,
+                phase_position(s, labelling, phase),
+                ca.vertcat(*[s.body_positions[k][1] for k in knees]),
+                s.point(top_body, top_offset)[1],
+                s.energy,
+                s.q[labelling.dof_order],
+                s.qd[labelling.dof_order],
+            ]
             functions.append(
                 ca.Function(
-                    f"{biped.mjmodel_name}_{stance}_features",
-                    [s.q, s.qd],
-                    [
-                        hip,
-                        ca.jacobian(hip, s.q) @ s.qd,
-                        phase_position(s, labelling, phase),
-                        ca.vertcat(*[s.body_positions[k][1] for k in knees]),
-                        s.point(top_body, top_offset)[1],
-                        s.energy,
-                        s.q[labelling.dof_order],
-                        s.qd[labelling.dof_order],
-                    ],
+                    f"{biped.mjmodel_name}_{stance}_features", [s.q, s.qd], [ca.vertcat(*parts)]
                 )
             )
         compiled = CompiledFunction.bundle(functions, f"{biped.mjmodel_name}_features")
         self._features = dict(zip(biped.leg_names, compiled, strict=True))
+        #: (field, start, stop) of each feature in the flat output.
+        self._slices = []
+        start = 0
+        for name, size in _LAYOUT:
+            stop = start + (biped.n if size is None else size)
+            self._slices.append((name, start, stop))
+            start = stop
 
     @property
     def stance_leg(self) -> str:
@@ -104,16 +126,10 @@ class WalkerPhysics:
     def features(self) -> Features:
         backend = self.backend
         function = self._features[backend.stance_leg]
-        hip, hip_velocity, phase, knees, top, energy, q_s, qd_s = function.evaluate_at(
-            backend.q, backend.qd
-        )
-        return Features(
-            hip.copy(),
-            hip_velocity.copy(),
-            float(phase[0]),
-            knees.copy(),
-            float(top[0]),
-            float(energy[0]),
-            q_s.copy(),
-            qd_s.copy(),
-        )
+        (flat,) = function.evaluate_at(backend.q, backend.qd)
+        values = flat.tolist()
+        fields: dict[str, Any] = {
+            name: values[start] if stop - start == 1 else tuple(values[start:stop])
+            for name, start, stop in self._slices
+        }
+        return Features(**fields)

@@ -551,7 +551,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             raise ValueError(f"the action must have shape (4,), not {action.shape}")
         if not np.all(np.isfinite(action)):
             raise ValueError(f"the action must be finite, got {action.tolist()}")
-        action = np.clip(action, -1.0, 1.0)
+        action = np.minimum(np.maximum(action, -1.0), 1.0)  # (np.clip costs 3x as much)
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
         result = self._backend.advance(self.control_period, scale * action)
         features = self._physics.features()
@@ -769,7 +769,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             assert self._estimator is not None
             friction += (self._estimator.estimate,)
         observation = self._task.observation(self._physics, features, friction)
-        return np.clip(observation, self._observation_low, self._observation_high)
+        return np.minimum(np.maximum(observation, self._observation_low), self._observation_high)
 
     def _info(self, features, snapshot, result, *, events, reason) -> dict[str, Any]:
         flying = snapshot.domain == "flight"

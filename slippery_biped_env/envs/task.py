@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -100,15 +99,16 @@ class WalkingTask:
         is told of the friction (the true mu, the robot's estimate of it, both or neither)."""
         q_s, qd_s = features.q_stance, features.qd_stance
         stance_sign = 1.0 if physics.stance_leg == physics.biped.leg_names[0] else -1.0
-        parts: list[Any] = [
-            [features.hip[1]],  # hip height
-            q_s[2:],  # pitch, then sk, sh, nsh, nsk
-            features.hip_velocity,
-            qd_s[2:],
-            [self.phase(physics, features), stance_sign],
-        ]
-        parts.append(friction)
-        return np.concatenate(parts).astype(np.float64)
+        values = (
+            features.hip[1],  # hip height
+            *q_s[2:],  # pitch, then sk, sh, nsh, nsk
+            *features.hip_velocity,
+            *qd_s[2:],
+            self.phase(physics, features),
+            stance_sign,
+            *friction,
+        )
+        return np.array(values, dtype=np.float64)
 
     def phase(self, physics: WalkerPhysics, features: Features) -> float:
         return phase_fraction(features.phase_position, *physics.gait_phase_range)
@@ -145,12 +145,12 @@ class WalkingTask:
             return "hip_too_low"
         if abs(q_s[2]) > self.max_pitch_rad:
             return "torso_pitch"
-        if features.knee_heights.min() < 0.0:
+        if min(features.knee_heights) < 0.0:
             return "knee_on_ground"
         if features.torso_top_height < 0.0:
             return "torso_on_ground"
         low, high = physics.joint_ranges[physics.stance_leg]
         joints = q_s[physics.n_base :]
-        if ((joints < low) | (joints > high)).any():
+        if any(q < lo or q > hi for q, lo, hi in zip(joints, low, high, strict=True)):
             return "joint_limit"
         return None

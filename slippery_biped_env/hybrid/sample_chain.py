@@ -302,7 +302,7 @@ def _chain(
         later = ca.Function.conditional("later_interval", [skip], body)
         for _ in range(slots - 1):
             live = ca.logic_and(values[5], ca.logic_not(reached(values[1], end_time, ops)))
-            values = later(live, *values, *constants)
+            values = list(later(live, *values, *constants))
     x, time, _, step_length, sample, _, intervals, guards_kept, next_kept = values
     return ca.Function(
         f"{functions.stance_leg}_{functions.kind}_{name}",

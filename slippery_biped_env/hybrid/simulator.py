@@ -43,7 +43,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
 from slippery_biped_env.hybrid.contact import (
     contact_impulse,
     describe_painleve,
@@ -286,6 +286,9 @@ class HybridSimulator:
         self._fault: Fault | None = None
         self._recorder = TrajectoryRecorder(self._n, record)
         self._is_reset = False
+        #: The ``observe`` function that holds its outputs at the current state, if one does
+        #: (set at the end of an advance, cleared by anything that changes the state).
+        self._observed: CompiledFunction | None = None
 
     # ----------------------------------------------------------------- state and accessors
 
@@ -382,6 +385,7 @@ class HybridSimulator:
         if not np.all(np.isfinite(values)):
             raise ValueError("controller parameters must be finite")
         self._parameters = values
+        self._observed = None
         if self._reference is None:
             self._integrated_parameters = values
         else:
@@ -407,6 +411,9 @@ class HybridSimulator:
         if self._reference is not None:  # the controller is not in the integrator: its sample
             low, high = self._stance_torque_limits[self._stance]
             sample = np.minimum(np.maximum(self._reference_sample, low), high)
+        observe = self._functions[(self._stance, self._domain.kind)].observe
+        if held_input is None and self._observed is observe:  # evaluated at the period's end
+            return self._observation_of(observe, sample)
         return self._observe(self._domain, held, reference_torque=sample)
 
     def get_state(self) -> SimulatorState:
@@ -444,6 +451,7 @@ class HybridSimulator:
         """
         if state.state.shape != self._x.shape or state.parameters.shape != self._parameters.shape:
             raise ValueError("the state belongs to a simulator of another model or controller")
+        self._observed = None
         self._x = state.state.copy()
         self._time, self._stepper.step_length = state.time, state.step_size
         self._held = state.held.copy()
@@ -554,6 +562,7 @@ class HybridSimulator:
         return self._log_book.take_pending()
 
     def _begin(self, q: np.ndarray, qd: np.ndarray, stance_leg: str, time: float) -> None:
+        self._observed = None
         self._x = np.concatenate([q, qd, np.zeros(len(ACCOUNTS))])
         self._time = float(time)
         self._stepper.restart()  # a run must not depend on the step size of the last one
@@ -593,6 +602,7 @@ class HybridSimulator:
         if not (math.isfinite(duration) and duration >= 0):
             raise ValueError(f"duration must be a non-negative number of seconds, not {duration}")
         held = self._check_held(held_input)
+        self._observed = None
         start_time, start_accounts = self._time, self._x[2 * self._n :].copy()
         start_loss = self._impact_loss
         end_time = self._time + duration
@@ -664,7 +674,10 @@ class HybridSimulator:
                 settled = False
         if self._fault is None and clock.is_due(self._next_sample_s, self._time):
             self._sample(self.foot_modes[0])  # (a chain that ended at a sample instant)
-            self._settle_contacts()
+            if self._settle_contacts():
+                # Nothing changes the state before the next advance: an observation before it
+                # (the env's, after every period) reads these outputs rather than evaluating.
+                self._observed = self._functions[(self._stance, self._domain.kind)].observe
 
     def _run_chain(self, end_time: float) -> bool:
         """The event-free sample intervals ahead in one compiled call (:mod:`.sample_chain`);
@@ -721,10 +734,11 @@ class HybridSimulator:
         self._held = reference + self._held_per_motor[self._actuator_order()]
         self._next_sample_s = self._time + self.sample_clock.period_s
 
-    def _settle_contacts(self) -> None:
+    def _settle_contacts(self) -> bool:
         """After a new sample: decide the contact modes again if the new input leaves the
         current ones (a cone or normal-force guard not positive): the contact problem now has
-        a known input."""
+        a known input. True if they hold: the domain's ``observe`` function then holds its
+        outputs at the current state and input."""
         kind = self._domain.kind
         observe = self._functions[(self._stance, kind)].observe
         self._load_inputs(observe, self._x, 0.0)
@@ -732,8 +746,9 @@ class HybridSimulator:
         guards = observe.res.guards
         if (guards[_INPUT_GUARD_MASKS[kind]] <= 0).any():
             self._resolve_contacts(stopped=None, always_log=False)
-        else:
-            self._stepper.guards = guards.copy()
+            return False
+        self._stepper.guards = guards.copy()
+        return True
 
     def _integrate_until(self, end_time: float) -> None:
         """One compiled call towards ``end_time`` (:class:`.stepping.EventStepper`), then the
@@ -1232,6 +1247,13 @@ class HybridSimulator:
         observe = self._functions[(self._stance if stance is None else stance, domain.kind)].observe
         self._load_inputs(observe, self._x, 0.0, domain, held, modes=modes, mu=mu)
         observe.evaluate()
+        return self._observation_of(observe, reference_torque)
+
+    @staticmethod
+    def _observation_of(
+        observe: CompiledFunction, reference_torque: np.ndarray | None
+    ) -> Observation:
+        """The :class:`Observation` in ``observe``'s outputs (copies)."""
         res = observe.res
         return Observation(
             torque=res.torque.copy(),
