@@ -6,8 +6,9 @@ MuJoCo's soft contact, ``physics="mujoco"``), otherwise on its defaults (PD refe
 slippery gait, friction drawn from [0.1, 1.0] per episode) with a zero residual action;
 Walker2d-v5 with random actions. All run in this process, one after the other, on one core;
 episodes restart when they end. The ratio above 1 means the biped simulates faster than Walker2d.
-Target: at least 1 for the exact backend (MuJoCo's steps the controller in Python at every 0.5 ms
-``mj_step``, so it is slower).
+Targets: ``SlipperyBiped-v2`` on the exact backend at least 3x, on dry ground and at mu = 0.05;
+on MuJoCo at least 0.5x (its backend runs Python at every 0.5 ms ``mj_step``: contacts, modes,
+the sampled controller and the work integrals).
 
 A second line runs the env on ice (``friction=0.05``), where the reference ends up standing in
 double support (both feet on the ground, the two-contact Coulomb problem solved at every stage),
