@@ -4,6 +4,7 @@
     python train.py --algorithm sac                        # residual SAC, 300k steps
     python train.py --action-mode torque                   # plain PPO on the motors
     python train.py --run-dir runs/mine --resume           # go on from the last checkpoint
+    python train.py --seeds 0,1,2 --run-dir runs/three     # one training per seed, in parallel
     tensorboard --logdir runs
 
 The run directory holds config.json (the resolved configuration and the commands that ran),
@@ -13,6 +14,12 @@ end the run after the current rollout) and, when training completes, policy/: th
 safetensors + JSON with its card and learning curves, loadable without unpickling by
 agents.checkpoints.load_policy. With --export-shipped it is also written to
 agents/shipped/<agent>/. Every agent's defaults live in agents.builders.AGENTS.
+
+With --seeds, each seed is a training of its own in <run-dir>/seed<N>, run as parallel tasks by
+eval.py's executors (evaluation.executors): a pool of local processes, --workers at a time, or
+Ray tasks with --executor ray (--address for a cluster whose nodes have this package). A signal
+stops every training at its next rollout with a checkpoint; --resume with the same --seeds and
+--run-dir goes on with the seeds that did not finish.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ import platform
 import shlex
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -83,6 +90,15 @@ class Args:
     """envs stepped together"""
     seed: int = 0
     """seed of the model and of the envs' episodes"""
+    seeds: str = ""
+    """instead of --seed, several trainings, one per seed, as comma-separated seeds (e.g.
+    '0,1,2'): each in <run-dir>/seed<N>, run in parallel (--executor, --workers)"""
+    executor: Literal["local", "ray"] = "local"
+    """with --seeds: local worker processes, or Ray tasks"""
+    workers: Annotated[int | None, _default("one per seed, at most the CPU count")] = None
+    """with --seeds: trainings run at the same time (1: one after the other, in this process)"""
+    address: str | None = None
+    """with --seeds and --executor ray: the Ray cluster's address (default: start Ray here)"""
     run_dir: Annotated[Path | None, _default("runs/<agent>-seed<seed>-<date>-<time>")] = None
     """run directory"""
     resume: bool = False
@@ -255,7 +271,77 @@ def warm_start(model: Any, config: dict[str, Any], progress_bar: bool) -> float:
     return mse
 
 
+def seed_runs(args: Args) -> list[Args]:
+    """The trainings --seeds asks for: these arguments once per seed, in <run-dir>/seed<N>
+    (<run-dir> defaulting to runs/<agent>-seeds<first>-<last>-<date>-<time>). Resuming, a seed
+    whose run has finished (its policy exported) is left out."""
+    try:
+        seeds = [int(seed) for seed in args.seeds.split(",")]
+    except ValueError:
+        raise ValueError(f"--seeds must be comma-separated integers, not {args.seeds!r}") from None
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds names a seed twice: {args.seeds!r}")
+    parent = args.run_dir
+    if parent is None:
+        if args.resume:
+            raise ValueError("--resume with --seeds needs the --run-dir of the seeds' runs")
+        name = agent_name(args.algorithm, args.action_mode)
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        parent = Path("runs") / f"{name}-seeds{seeds[0]}-{seeds[-1]}-{stamp}"
+    runs = [
+        replace(args, seed=seed, seeds="", run_dir=parent / f"seed{seed}", progress_bar=False)
+        for seed in seeds
+    ]
+    if args.resume:  # finished seeds are left out; one that never started starts now
+        runs = [
+            replace(run, resume=(run.run_dir / "config.json").is_file())  # type: ignore[operator]
+            for run in runs
+            if not (run.run_dir / "policy").is_dir()  # type: ignore[operator]
+        ]
+    return runs
+
+
+def _train_seed(args: Args) -> tuple[int, int]:
+    """One seed's training in an executor's worker: (seed, exit status)."""
+    try:
+        return args.seed, main(args)
+    except SystemExit as error:  # bad arguments, reported by main
+        print(error, file=sys.stderr)
+        return args.seed, 2
+
+
+def train_seeds(args: Args) -> int:
+    """Every seed's training (:func:`seed_runs`) as parallel tasks; 0 if all finished."""
+    from evaluation.executors import executor_for  # (the executors eval.py runs episodes with)
+
+    try:
+        runs = seed_runs(args)
+        for run in runs:  # every seed's arguments checked before any work starts
+            configure(run)
+        workers = args.workers or max(1, min(len(runs), os.cpu_count() or 1))
+        executor = executor_for(args.executor, workers, args.address)
+    except ValueError as error:
+        raise SystemExit(f"train.py: {error}") from None
+    if not runs:
+        print("every seed's run has finished already")
+        return 0
+    where = ", ".join(str(run.run_dir) for run in runs)
+    print(f"{len(runs)} trainings ({where}), {workers} at a time", flush=True)
+    statuses: dict[int, int] = {}
+
+    def finished(result: tuple[int, int]) -> None:
+        seed, status = result
+        statuses[seed] = status
+        verdict = "done" if status == 0 else f"stopped (exit status {status})"
+        print(f"seed {seed}: {verdict} [{len(statuses)}/{len(runs)}]", flush=True)
+
+    executor.map(_train_seed, runs, finished)
+    return max(statuses.values(), default=0)
+
+
 def main(args: Args) -> int:
+    if args.seeds:
+        return train_seeds(args)
     try:
         config, checkpoint = configure(args)
     except ValueError as error:  # bad arguments: say which, before any work, without a traceback

@@ -1,37 +1,45 @@
-"""Where episodes run: a pool of local processes (the default) or Ray tasks (``--executor ray``).
+"""Where work runs: this process, a pool of local processes (the default) or Ray tasks.
 
-Both run the same function, :func:`evaluation.runner.run_chunk`, on the same chunks, so their
-results are identical; only the scheduling differs. A chunk is every seed of one env config, so a
-worker builds an env once and resets it per episode. Chunks are handed out highest friction
-first: those episodes survive longest, and starting them early keeps the cores busy to the end.
-No distribution layer is built here: Ray schedules across a cluster when given ``--address``.
+Each executor runs one picklable function on a list of items and hands every result back as it
+finishes (:meth:`Executor.map`); where it runs changes the scheduling only, never the results.
+``eval.py`` runs :func:`evaluation.runner.run_chunk` on chunks of episodes (:meth:`Executor.run`:
+a chunk is every seed of one env config, so a worker builds an env once and resets it per
+episode; chunks are handed out highest friction first, since those episodes survive longest and
+starting them early keeps the cores busy to the end). ``train.py --seeds`` runs one training per
+seed the same way. No distribution layer is built here: Ray schedules across a cluster when given
+``--address``.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
+from functools import partial
 from itertools import groupby
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 from evaluation.results import EpisodeResult
 from evaluation.runner import run_chunk
 from evaluation.sweep import EpisodeSpec
 
 __all__ = [
+    "EXECUTORS",
     "Executor",
     "LocalExecutor",
     "RayExecutor",
     "SerialExecutor",
     "chunks",
+    "executor_for",
     "ray_available",
 ]
 
 OnChunk = Callable[[list[EpisodeResult]], None]
+#: The executors by their command-line name (``--executor``).
+EXECUTORS = ("local", "ray")
 
 
 def chunks(specs: list[EpisodeSpec]) -> list[list[EpisodeSpec]]:
@@ -43,6 +51,13 @@ def chunks(specs: list[EpisodeSpec]) -> list[list[EpisodeSpec]]:
 class Executor(Protocol):
     workers: int
 
+    def map(
+        self, function: Callable[[Any], Any], items: Sequence[Any], on_result: Callable[[Any], None]
+    ) -> None:
+        """``function(item)`` for every item, calling ``on_result`` with each result as it
+        finishes (in the order they finish). ``function`` must be picklable (a module-level
+        function, or a ``functools.partial`` of one)."""
+
     def run(
         self,
         work: list[list[EpisodeSpec]],
@@ -51,6 +66,28 @@ class Executor(Protocol):
         on_chunk: OnChunk,
     ) -> None:
         """Run every chunk, calling ``on_chunk`` with each chunk's results as it finishes."""
+
+
+def executor_for(name: str, workers: int, address: str | None = None) -> Executor:
+    """The executor ``--executor name`` asks for: Ray tasks, this process for a single local
+    worker (no start-up of other processes, and what a debugger or profiler sees), else a pool
+    of ``workers`` local processes."""
+    if name not in EXECUTORS:
+        raise ValueError(f"--executor must be 'local' or 'ray', not {name!r}")
+    if workers < 1:
+        raise ValueError(f"--workers must be at least 1, not {workers}")
+    if address is not None and name != "ray":
+        raise ValueError("--address is for --executor ray")
+    if name == "ray":
+        if not ray_available():
+            raise ValueError("--executor ray needs Ray: pip install -e '.[ray]'")
+        return RayExecutor(workers, address)
+    return SerialExecutor() if workers == 1 else LocalExecutor(workers)
+
+
+def _run_chunks(executor: Executor, work, episode_seconds, transient_seconds, on_chunk) -> None:
+    task = partial(run_chunk, episode_seconds=episode_seconds, transient_seconds=transient_seconds)
+    executor.map(task, work, on_chunk)
 
 
 def _single_threaded() -> None:
@@ -67,9 +104,12 @@ class SerialExecutor:
 
     workers: int = 1
 
+    def map(self, function, items, on_result) -> None:
+        for item in items:
+            on_result(function(item))
+
     def run(self, work, episode_seconds, transient_seconds, on_chunk) -> None:
-        for chunk in work:
-            on_chunk(run_chunk(chunk, episode_seconds, transient_seconds))
+        _run_chunks(self, work, episode_seconds, transient_seconds, on_chunk)
 
 
 @dataclass
@@ -78,23 +118,24 @@ class LocalExecutor:
 
     workers: int
 
-    def run(self, work, episode_seconds, transient_seconds, on_chunk) -> None:
-        if not work:
+    def map(self, function, items, on_result) -> None:
+        if not items:
             return
         context = get_context("spawn")
-        workers = min(self.workers, len(work))
+        workers = min(self.workers, len(items))
         with ProcessPoolExecutor(workers, mp_context=context, initializer=_single_threaded) as pool:
-            pending = {
-                pool.submit(run_chunk, chunk, episode_seconds, transient_seconds) for chunk in work
-            }
+            pending = {pool.submit(function, item) for item in items}
             try:
                 while pending:
                     done, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for future in done:
-                        on_chunk(future.result())
+                        on_result(future.result())
             except BaseException:
                 pool.shutdown(wait=False, cancel_futures=True)
                 raise
+
+    def run(self, work, episode_seconds, transient_seconds, on_chunk) -> None:
+        _run_chunks(self, work, episode_seconds, transient_seconds, on_chunk)
 
 
 def ray_available() -> bool:
@@ -114,9 +155,12 @@ class RayExecutor:
     address: str | None = None
 
     def run(self, work, episode_seconds, transient_seconds, on_chunk) -> None:
+        _run_chunks(self, work, episode_seconds, transient_seconds, on_chunk)
+
+    def map(self, function, items, on_result) -> None:
         import ray
 
-        if not work:
+        if not items:
             return
         started_here = not ray.is_initialized()
         if started_here:
@@ -131,12 +175,12 @@ class RayExecutor:
                 }
             ray.init(address=self.address, **options)
         try:
-            task = ray.remote(num_cpus=1)(run_chunk)
-            pending = [task.remote(chunk, episode_seconds, transient_seconds) for chunk in work]
+            task = ray.remote(num_cpus=1)(function)
+            pending = [task.remote(item) for item in items]
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 for reference in done:
-                    on_chunk(ray.get(reference))
+                    on_result(ray.get(reference))
         finally:
             if started_here:
                 ray.shutdown()

@@ -25,13 +25,7 @@ from tqdm import tqdm
 
 from evaluation import plots
 from evaluation.dataset import minari_available, save_reference_dataset
-from evaluation.executors import (
-    LocalExecutor,
-    RayExecutor,
-    SerialExecutor,
-    chunks,
-    ray_available,
-)
+from evaluation.executors import chunks, executor_for
 from evaluation.policies import Candidate, resolve_agents
 from evaluation.report import markdown_report, summary_data
 from evaluation.results import (
@@ -125,14 +119,7 @@ def prepare(
 
     Returns the agents, every episode of the sweep, and the finished results among them.
     """
-    if options.executor not in ("local", "ray"):
-        raise ValueError(f"--executor must be 'local' or 'ray', not {options.executor!r}")
-    if options.executor == "ray" and not ray_available():
-        raise ValueError("--executor ray needs Ray: pip install -e '.[ray]'")
-    if options.address is not None and options.executor != "ray":
-        raise ValueError("--address is for --executor ray")
-    if options.workers < 1:
-        raise ValueError(f"--workers must be at least 1, not {options.workers}")
+    _executor(options)  # (names a bad --executor, --workers or --address)
     if options.dataset and not minari_available():
         raise ValueError("--save-dataset needs Minari with HDF5: pip install -e '.[minari]'")
     if options.dataset and options.dataset_episodes < 1:
@@ -186,11 +173,7 @@ def _check_envs(specs: list[EpisodeSpec]) -> None:
 
 
 def _executor(options: RunOptions):
-    if options.executor == "ray":
-        return RayExecutor(options.workers, options.address)
-    if options.workers == 1:
-        return SerialExecutor()
-    return LocalExecutor(options.workers)
+    return executor_for(options.executor, options.workers, options.address)
 
 
 def evaluate(sweep: Sweep, options: RunOptions, log: Callable[[str], None] = print) -> RunOutcome:

@@ -222,3 +222,36 @@ def test_help_is_plain_text_with_each_default_said_once():
         assert option.count("(default:") <= 1, option
     (total,) = [o for o in options if o.startswith("--total-timesteps")]
     assert total.endswith("(default: the agent's budget, 1M PPO, 300k SAC)")
+
+
+def test_seeds_make_one_run_per_seed_and_resume_the_unfinished(tmp_path):
+    runs = train.seed_runs(train.Args(seeds="0,2,3", run_dir=tmp_path))
+    assert [(run.seed, run.run_dir) for run in runs] == [
+        (seed, tmp_path / f"seed{seed}") for seed in (0, 2, 3)
+    ]
+    assert all(not run.seeds and not run.progress_bar for run in runs)
+    (tmp_path / "seed0" / "policy").mkdir(parents=True)  # finished
+    (tmp_path / "seed2").mkdir()
+    (tmp_path / "seed2" / "config.json").write_text("{}")  # started: resumed
+    resumed = train.seed_runs(train.Args(seeds="0,2,3", run_dir=tmp_path, resume=True))
+    assert [(run.seed, run.resume) for run in resumed] == [(2, True), (3, False)]
+    for bad, message in (("0,0", "names a seed twice"), ("0,one", "comma-separated integers")):
+        with pytest.raises(ValueError, match=message):
+            train.seed_runs(train.Args(seeds=bad, run_dir=tmp_path))
+    with pytest.raises(ValueError, match="--resume with --seeds needs the --run-dir"):
+        train.seed_runs(train.Args(seeds="0,1", resume=True))
+
+
+@pytest.mark.slow
+def test_seeds_train_in_parallel_each_in_its_own_run(tmp_path):
+    run = tmp_path / "seeds"
+    tiny = ["--total-timesteps", "256", *TINY["ppo"]]
+    done = _train(run, "--seeds", "0,1", "--workers", "2", *tiny)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "seed 0: done" in done.stdout and "seed 1: done" in done.stdout
+    for seed in (0, 1):
+        config = json.loads((run / f"seed{seed}" / "config.json").read_text())
+        assert config["seed"] == seed and config["run_dir"] == str(run / f"seed{seed}")
+        load_policy(run / f"seed{seed}" / "policy")  # exported, loadable
+    again = _train(run, "--seeds", "0,1", "--resume", *tiny)
+    assert again.returncode == 0 and "every seed's run has finished already" in again.stdout

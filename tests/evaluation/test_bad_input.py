@@ -119,3 +119,17 @@ def test_help_documents_the_presets_and_the_measured_time(capsys):
     text = capsys.readouterr().out
     for fragment in ("--quick", "--executor", "--resume", "--save-dataset", "measured on"):
         assert fragment in text
+
+
+def test_an_executor_is_asked_for_by_its_name_and_a_bad_one_is_named():
+    from evaluation.executors import LocalExecutor, SerialExecutor, executor_for
+
+    assert isinstance(executor_for("local", 1), SerialExecutor)
+    assert executor_for("local", 3) == LocalExecutor(3)
+    for args, message in (
+        (("threads", 2), "--executor must be 'local' or 'ray'"),
+        (("local", 0), "--workers must be at least 1"),
+        (("local", 2, "ray://head:10001"), "--address is for --executor ray"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            executor_for(*args)
