@@ -18,8 +18,8 @@ agents/shipped/<agent>/. Every agent's defaults live in agents.builders.AGENTS.
 With --seeds, each seed is a training of its own in <run-dir>/seed<N>, run as parallel tasks by
 eval.py's executors (evaluation.executors): a pool of local processes, --workers at a time, or
 Ray tasks with --executor ray (--address for a cluster whose nodes have this package). A signal
-stops every training at its next rollout with a checkpoint; --resume with the same --seeds and
---run-dir goes on with the seeds that did not finish.
+stops every training at its next rollout with a checkpoint; resuming with the same --seeds and
+the same --run-dir goes on with the seeds that did not finish.
 """
 
 from __future__ import annotations
@@ -97,8 +97,8 @@ class Args:
     """with --seeds: local worker processes, or Ray tasks"""
     workers: Annotated[int | None, _default("one per seed, at most the CPU count")] = None
     """with --seeds: trainings run at the same time (1: one after the other, in this process)"""
-    address: str | None = None
-    """with --seeds and --executor ray: the Ray cluster's address (default: start Ray here)"""
+    address: Annotated[str | None, _default("Ray started on this machine")] = None
+    """with --seeds and --executor ray: the Ray cluster's address"""
     run_dir: Annotated[Path | None, _default("runs/<agent>-seed<seed>-<date>-<time>")] = None
     """run directory"""
     resume: bool = False
