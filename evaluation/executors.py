@@ -138,6 +138,10 @@ class LocalExecutor:
         _run_chunks(self, work, episode_seconds, transient_seconds, on_chunk)
 
 
+def _call(function: Callable[[Any], Any], item: Any) -> Any:
+    return function(item)
+
+
 def ray_available() -> bool:
     try:
         import ray  # noqa: F401
@@ -175,8 +179,8 @@ class RayExecutor:
                 }
             ray.init(address=self.address, **options)
         try:
-            task = ray.remote(num_cpus=1)(function)
-            pending = [task.remote(item) for item in items]
+            task = ray.remote(num_cpus=1)(_call)  # (Ray takes functions, not partials)
+            pending = [task.remote(function, item) for item in items]
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 for reference in done:
