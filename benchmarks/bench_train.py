@@ -6,7 +6,9 @@ torch thread, in this process. Their rollouts alternate (one of each, then again
 that other jobs share slows both alike. Each rollout is collected and learned from, as in
 training; the first of each is a warm-up and not timed. SlipperyBiped runs as ``train.py`` trains
 it (the newest version, residual mode, friction drawn from [0.05, 1]). The ratio at 1 means the
-env costs PPO no more than Walker2d does; the target is at least 0.8.
+env costs PPO no more than Walker2d does; the target is at least 1.2. SB3's own cost per step
+bounds that ratio, so the env's share of PPO's step time is reported too: the same vectorised
+envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's time.
 
 Run: ``python benchmarks/bench_train.py [--rollouts 3] [--n-envs 4]``.
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
 import torch
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
@@ -57,11 +60,28 @@ def main() -> None:
             model.learn(rollout, reset_num_timesteps=False)
             elapsed[env_id] += time.perf_counter() - start
     rates = {env_id: args.rollouts * rollout / seconds for env_id, seconds in elapsed.items()}
+    alone = {
+        env_id: env_alone_s(model.get_env(), args.rollouts * n_steps)
+        for env_id, model in models.items()
+    }
     print(f"SB3 PPO, {args.n_envs} envs x {n_steps} steps per rollout, {args.rollouts} rollouts:")
     for env_id, rate in rates.items():
-        print(f"  {env_id:18s} {rate:7.0f} env steps/s")
+        share = alone[env_id] / elapsed[env_id]
+        print(f"  {env_id:18s} {rate:7.0f} env steps/s, the env {share:.0%} of PPO's time")
     biped, walker = rates[LATEST_ENV_ID], rates["Walker2d-v5"]
-    print(f"ratio {LATEST_ENV_ID} / Walker2d-v5: {biped / walker:.2f} (target >= 0.8)")
+    print(f"ratio {LATEST_ENV_ID} / Walker2d-v5: {biped / walker:.2f} (target >= 1.2)")
+
+
+def env_alone_s(venv, steps: int) -> float:
+    """Seconds the vectorised envs take for ``steps`` steps of random actions on their own."""
+    venv.reset()
+    actions = [
+        np.stack([venv.action_space.sample() for _ in range(venv.num_envs)]) for _ in range(steps)
+    ]
+    start = time.perf_counter()
+    for action in actions:
+        venv.step(action)
+    return time.perf_counter() - start
 
 
 if __name__ == "__main__":
