@@ -17,7 +17,9 @@ so double-support stepping is reported beside single support; a third on dry gro
 
 A last line gives the compiled floor of v2: its compiled sample chain alone (one call per control
 period, which takes the period's samples: a reference evaluation and an integration step each),
-timed without the simulator or the env around it.
+timed without the simulator or the env around it, in a period of steady walking. The sample clock
+restarts at every impact, so such a period holds ten samples and one interval split by the
+period's end: eleven intervals.
 
 Regression guard: ``--check`` measures the single-env ratio of v2 to Walker2d-v5 (dry ground and
 mu = 0.05) as the median of 3 alternating runs (this machine is noisy) and fails (exit status 1)
@@ -66,11 +68,15 @@ def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tupl
 
 def compiled_floor(wall_budget_s: float = 2.0) -> float:
     """Simulated s per wall s of v2's compiled sample chain alone on dry ground: one call per
-    control period, every interval of it free of events (the least the sampled env computes)."""
+    control period, every interval of it free of events (the least the sampled env computes),
+    in a period of steady walking (two steps and a few periods in)."""
     env = gym.make(LATEST_ENV_ID, friction=1.0)
     env.reset(seed=0)
-    for _ in range(5):  # past the start, into single support
-        env.step(np.zeros(env.action_space.shape))
+    zero, steps = np.zeros(env.action_space.shape), 0
+    while steps < 2:
+        steps = env.step(zero)[4]["steps_walked"]
+    for _ in range(5):  # (away from the touchdown, into single support)
+        env.step(zero)
     sim = env.unwrapped._backend.simulator
     chain = sim._chains._chains[(sim.stance_leg, sim.domain.kind)]
     calls, start = 0, time.perf_counter()
@@ -78,9 +84,9 @@ def compiled_floor(wall_budget_s: float = 2.0) -> float:
         chain.evaluate()
         calls += 1
     elapsed = time.perf_counter() - start
-    intervals = int(chain.res.intervals[0])
+    covered_s = float(chain.res.time_after[0] - chain.arg.time[0])  # (intervals need not be whole)
     env.close()
-    return calls * intervals * sim.sample_clock.period_s / elapsed
+    return calls * covered_s / elapsed
 
 
 #: The rows the regression guard measures: (label, keyword arguments of the env).
