@@ -28,6 +28,7 @@ import json
 import os
 import platform
 import shlex
+import signal
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -335,7 +336,11 @@ def train_seeds(args: Args) -> int:
         verdict = "done" if status == 0 else f"stopped (exit status {status})"
         print(f"seed {seed}: {verdict} [{len(statuses)}/{len(runs)}]", flush=True)
 
-    executor.map(_train_seed, runs, finished)
+    try:
+        executor.map(_train_seed, runs, finished)
+    except KeyboardInterrupt:  # the workers got it too: each checkpointed at its next rollout
+        print("stopped; go on with the same command and --resume", file=sys.stderr)
+        return 128 + signal.SIGINT
     return max(statuses.values(), default=0)
 
 

@@ -255,3 +255,30 @@ def test_seeds_train_in_parallel_each_in_its_own_run(tmp_path):
         load_policy(run / f"seed{seed}" / "policy")  # exported, loadable
     again = _train(run, "--seeds", "0,1", "--resume", *tiny)
     assert again.returncode == 0 and "every seed's run has finished already" in again.stdout
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_every_seed_with_a_checkpoint_and_resume_finishes_them(tmp_path):
+    run = tmp_path / "seeds"
+    tiny = ["--total-timesteps", "8192", "--checkpoint-every", "256", *TINY["ppo"]]
+    command = _command(run, "--seeds", "0,1", "--workers", "2", *tiny)
+    process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    seeds = [RunCheckpoints(run / f"seed{seed}" / "checkpoints") for seed in (0, 1)]
+    deadline = time.monotonic() + 300
+    try:
+        while any(seed.latest() is None for seed in seeds):
+            assert process.poll() is None, "the runs ended before their first checkpoints"
+            assert time.monotonic() < deadline, "no checkpoints within 300 s"
+            time.sleep(0.02)
+        os.killpg(process.pid, signal.SIGINT)  # as Ctrl-C in a terminal: every process
+        assert process.wait(timeout=300) == 128 + signal.SIGINT
+    finally:
+        if process.poll() is None:
+            process.kill()
+    for seed in (0, 1):
+        assert 256 <= _steps(seeds[seed].latest()) < 8192
+        assert not (run / f"seed{seed}" / "policy").exists()
+    resumed = _train(run, "--seeds", "0,1", "--resume", *tiny)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert all(_steps(seed.latest()) == 8192 for seed in seeds)
