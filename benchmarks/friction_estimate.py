@@ -20,13 +20,12 @@ from __future__ import annotations
 import argparse
 import math
 
-import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
 from evaluation.gait_ranges import MU_GRID  # the library's friction grid
-from slippery_biped_env.envs import LATEST_ENV_ID
+from evaluation.runner import make_env
 
 #: Dry ground onto a 2 m ice patch 1.5 m ahead, then dry ground again (the transitions layout).
 PATCHES = ((1.5, 3.5, 0.05),)
@@ -35,14 +34,14 @@ PATCHES = ((1.5, 3.5, 0.05),)
 def step_ends(mu, seed: int, seconds: float, controller: str, patches=None) -> list[dict]:
     """At every walking step's end: the true mu under the stance foot, the estimate, and
     whether any foot has slid since the start or since the ground last changed."""
-    env = gym.make(
-        LATEST_ENV_ID,
-        friction=mu,
-        friction_patches=patches,
-        reference_controller=controller,
-        observe_friction_estimate=True,
-        max_episode_steps=round(seconds / 0.01),
-        disable_env_checker=True,
+    env = make_env(
+        {
+            "friction": mu,
+            "friction_patches": patches,
+            "reference_controller": controller,
+            "observe_friction_estimate": True,
+        },
+        seconds,
     )
     _, info = env.reset(seed=seed)
     rows, slid, ground, steps = [], False, info["mu"], info["steps_walked"]

@@ -19,10 +19,10 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import slippery_biped_env
+from evaluation.runner import make_env
 from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.envs import DEFAULT_REFERENCE_RATE_HZ, LATEST_ENV_ID
 from slippery_biped_env.gait import gait_path, load_gait
@@ -51,14 +51,7 @@ CONTROLLERS = REFERENCE_CONTROLLERS
 
 def episode(gait: str, controller: str, mu: float, seed: int, seconds: float) -> dict:
     """One zero-residual episode: survival, mean hip speed, MCOT+, how it ended."""
-    env = gym.make(
-        LATEST_ENV_ID,
-        gait=gait,
-        reference_controller=controller,
-        friction=mu,
-        max_episode_steps=round(seconds / 0.01),
-        disable_env_checker=True,
-    )
+    env = make_env({"gait": gait, "reference_controller": controller, "friction": mu}, seconds)
     _, info = env.reset(seed=seed)
     start_x, steps, terminated, truncated = info["x_position"], 0, False, False
     zero = np.zeros(4)  # (the residual action: the reference alone)
