@@ -36,6 +36,7 @@ import numpy as np
 
 from slippery_biped_env.hybrid.contact import contact_impulse
 from slippery_biped_env.hybrid.domains import Domain
+from slippery_biped_env.hybrid.events import Verdict
 
 __all__ = [
     "GROUND_TOL",
@@ -57,14 +58,6 @@ _REDUNDANT = (
     "the contacts' constraints are dependent (J D^-1 J^T is singular: more constraint rows than "
     "the body can move, as for a rod lying on both ends)"
 )
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """A decision that ends the simulation: a fault reason of :data:`.events.FAULT_REASONS`."""
-
-    reason: str
-    detail: str
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ import numpy as np
 
 from slippery_biped_env.hybrid.domains import Domain
 
-__all__ = ["FAULT_REASONS", "AdvanceResult", "Event", "Fault"]
+__all__ = ["FAULT_REASONS", "AdvanceResult", "Event", "Fault", "Verdict"]
 
 #: Why a simulation can stop before its time is up. Each ends it; none is integrated through.
 FAULT_REASONS = {
@@ -73,6 +73,19 @@ class Event:
     @property
     def is_impact(self) -> bool:
         return self.edge.startswith("I:")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Why a step or a decision cannot go on: a reason of :data:`FAULT_REASONS` and its detail.
+
+    The integrator's stepper and the pure decisions of :mod:`.decisions` return it; the
+    transition rules record it, with the time and the evidence, as the :class:`Fault` that ends
+    the simulation.
+    """
+
+    reason: str
+    detail: str
 
 
 @dataclass(frozen=True)

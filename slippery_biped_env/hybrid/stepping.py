@@ -26,6 +26,7 @@ from scipy.optimize import brentq
 
 from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.hybrid.arithmetic import NUMERIC, Arithmetic
+from slippery_biped_env.hybrid.events import Verdict
 from slippery_biped_env.hybrid.guards import GuardSlot
 from slippery_biped_env.hybrid.integrator import DomainFunctions
 
@@ -90,7 +91,8 @@ class StepOutcome:
     before it (each column a state after a step of ``step_length`` s from ``start_time``), for
     recording. ``guard`` is the guard that reached zero there (``None``: no event); ``located``
     tells a zero found inside the call from a foot that could not be seen above the ground at
-    all (an immediate touchdown, the state unchanged). ``fault`` is a (reason, detail) pair.
+    all (an immediate touchdown, the state unchanged). ``fault`` is the
+    :class:`~.events.Verdict` of a step that cannot be taken.
     """
 
     state: np.ndarray
@@ -100,7 +102,7 @@ class StepOutcome:
     substeps: np.ndarray
     guard: GuardSlot | None = None
     located: bool = False
-    fault: tuple[str, str] | None = None
+    fault: Verdict | None = None
 
 
 class EventStepper:
@@ -220,9 +222,9 @@ class EventStepper:
                 break
             if h <= self.min_substep:
                 if not np.isfinite(worst):
-                    fault = ("non_finite", "the state or a guard became NaN or infinite")
+                    fault = Verdict("non_finite", "the state or a guard became NaN or infinite")
                 else:
-                    fault = (
+                    fault = Verdict(
                         "step_underflow",
                         f"the error tolerance cannot be met with steps of {h:.1e} s",
                     )
@@ -281,7 +283,7 @@ class EventStepper:
         if roots[index] == 0.0 and time == self.last_event_time:
             self.stalls += 1
             if self.stalls > MAX_STALLS:
-                fault = (
+                fault = Verdict(
                     "stalled",
                     f"the {guard.name!r} guard keeps firing at t = {time:.9f} s without a "
                     "transition that clears it",
@@ -310,7 +312,7 @@ class EventStepper:
         h: float,
         *,
         guard: GuardSlot | None = None,
-        fault: tuple[str, str] | None = None,
+        fault: Verdict | None = None,
     ) -> StepOutcome:
         """No step taken: an immediate touchdown, or a fault, at the current state."""
         return StepOutcome(

@@ -158,7 +158,7 @@ def test_a_slide_that_cannot_be_seen_to_start_is_settled_not_a_zeno_fault(monkey
     """Left alone, the slide stops at once and starts again at one instant, and the events
     accumulate (``zeno``). The limit is taken instead: the foot slides on (the mode that holds
     over the probe), is seen to move, and stops half a millisecond later like any slide."""
-    import slippery_biped_env.hybrid.simulator as simulator_module
+    import slippery_biped_env.hybrid.advancing as advancing_module
 
     env = _slide_on_the_cone_boundary()
     _, _, terminated, _, info = env.step(np.zeros(4))
@@ -169,7 +169,7 @@ def test_a_slide_that_cannot_be_seen_to_start_is_settled_not_a_zeno_fault(monkey
     assert 1e-5 < stop - start < 1e-3  # a real slide, seen and located
     env.close()
 
-    monkeypatch.setattr(simulator_module, "_SLIDE_PROBE_S", 0.0)  # no limit taken: the fault
+    monkeypatch.setattr(advancing_module, "SLIDE_PROBE_S", 0.0)  # no limit taken: the fault
     env = _slide_on_the_cone_boundary()
     _, _, terminated, _, info = env.step(np.zeros(4))
     assert terminated and info["termination_reason"] == "zeno"

@@ -97,7 +97,7 @@ def test_a_step_that_cannot_meet_the_tolerance_is_a_named_fault(functions, amber
     stepper = EventStepper(max_substep=1e-3, min_substep=1e-6, substeps_per_call=SUBSTEPS)
     stepper.guards = np.ones(len(flight.guards))
     outcome = stepper.advance(flight, _loader, state, 0.0, end_time=1.0)
-    assert outcome.fault is not None and outcome.fault[0] == "non_finite"
+    assert outcome.fault is not None and outcome.fault.reason == "non_finite"
     assert outcome.time == 0.0 and outcome.substeps.shape[1] == 0
 
 

@@ -1,0 +1,298 @@
+"""The advance loop: integrate to the next guard zero or sample instant, take the transition, go on.
+
+Between events the state follows the closed-loop ODE of the current contact domain, integrated
+by compiled, error-controlled Dormand-Prince steps (:mod:`.integrator`); :mod:`.stepping` adapts
+the step and locates the first guard zero, and :class:`~.transitions.TransitionRules` takes the
+transition there. Under a sample clock, the event-free sample intervals ahead run in one compiled
+call (:mod:`.sample_chain`), and this loop takes what the chain cannot: an event, a mode
+decision after a new sample, a shorter step. Every method returns None, or the fault that ended
+the simulation (already recorded by the rules).
+
+One Zeno limit is taken here instead of a fault: a slide that starts from rest with zero
+acceleration, and so stops again at the same instant, is settled over a microsecond probe in
+whichever of stick and slip stays consistent (:meth:`AdvanceLoop.settle_unseen_slide`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from slippery_biped_env.hybrid.bindings import reference_mode
+from slippery_biped_env.hybrid.decisions import GROUND_TOL
+from slippery_biped_env.hybrid.domains import Domain, edge_name
+from slippery_biped_env.hybrid.events import Fault
+from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot
+from slippery_biped_env.hybrid.recording import TrajectoryRecorder
+from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS
+from slippery_biped_env.hybrid.stepping import reached
+from slippery_biped_env.hybrid.transitions import TransitionRules
+
+__all__ = ["SLIDE_PROBE_S", "AdvanceLoop"]
+
+#: s, the probe over which a slide that cannot be seen to start is settled (far above the
+#: shortest step, 1e-9 s, far below any time scale of the robot or of a sample).
+SLIDE_PROBE_S = 1e-6
+#: Per domain kind, the guards whose value depends on the input (the cone and the normal
+#: force): a new sample may leave them non-positive at once.
+_INPUT_GUARD_MASKS = {
+    kind: np.array(
+        [slot.guard in (Guard.SLIP_BACKWARD, Guard.SLIP_FORWARD, Guard.LIFTOFF) for slot in slots]
+    )
+    for kind, slots in GUARDS.items()
+}
+
+
+class AdvanceLoop:
+    """Advances the :class:`~.motion.Motion` of ``rules`` in time, through its events.
+
+    ``max_calls_per_advance`` bounds the compiled integration calls of one advance (reset by
+    :meth:`begin`); more is a ``substep_budget`` fault.
+    """
+
+    def __init__(
+        self, rules: TransitionRules, recorder: TrajectoryRecorder, max_calls_per_advance: int
+    ):
+        self.rules = rules
+        self.biped, self.bindings, self.motion = rules.biped, rules.bindings, rules.motion
+        self.log_book, self.stepper, self.sample_clock = (
+            rules.log_book,
+            rules.stepper,
+            rules.sample_clock,
+        )
+        self.recorder = recorder
+        self.max_calls_per_advance = max_calls_per_advance
+        self.calls = 0  # compiled integration calls in this advance
+        #: Fills a compiled function's inputs from the motion (the stepper's and chains' hook).
+        bindings, motion = self.bindings, self.motion
+        self._load = lambda function, state, h: bindings.load(function, motion, state, h)
+        #: Under a sample clock, the held-input intervals since reset taken by compiled chains
+        #: and by the Python loop.
+        self.interval_counts = {"chain": 0, "loop": 0}
+
+    def begin(self) -> None:
+        """A new advance: its budget of integration calls starts again."""
+        self.calls = 0
+
+    def run_until(
+        self, end_time: float, duration: float, *, until_impact: bool = False
+    ) -> Fault | None:
+        """Integrate to ``end_time`` with the held input as it is (or to the first impact)."""
+        motion = self.motion
+        impacts = motion.impacts
+        while not reached(motion.time, end_time):
+            self.calls += 1
+            if self.calls > self.max_calls_per_advance:
+                return self.rules.fault(
+                    "substep_budget",
+                    f"{self.max_calls_per_advance} integration calls did not finish the "
+                    f"{duration:.3g} s asked for (stopped at t = {motion.time:.9f} s)",
+                )
+            if (fault := self.integrate_until(end_time)) is not None:
+                return fault
+            if until_impact and motion.impacts != impacts:
+                return None
+        return None
+
+    def run_sampled(self, end_time: float, duration: float, held: np.ndarray) -> Fault | None:
+        """Samples of the controller until ``end_time``, each held until the next.
+
+        The clock runs across calls: the next sample is due one period after the last, which
+        was taken at the start or at the last impact (the impact samples at once and restarts
+        the clock), so the motion after a touchdown depends on the post-impact state alone,
+        however the caller splits time into calls. A new held input (an action) takes effect at
+        once, added to the reference torque of the sample being held."""
+        clock, motion, rules = self.sample_clock, self.motion, self.rules
+        assert clock is not None
+        motion.held_per_motor = self.bindings.to_motors(motion.stance, held)
+        order = self.bindings.actuator_order(motion.stance)
+        motion.held = motion.reference_sample + motion.held_per_motor[order]
+        due = clock.is_due(motion.next_sample_s, motion.time)
+        if due and (fault := rules.sample(motion.foot_modes[0])) is not None:
+            return fault
+        settled = False  # whether the contact modes are known to hold under the held input
+        while not reached(motion.time, end_time):
+            # The event-free intervals ahead in one compiled call. Its first interval checks what
+            # settling would (the guards under the new input), so it runs before settling.
+            if self.run_chain(end_time):
+                if reached(motion.time, end_time):
+                    break
+                if (fault := rules.sample(motion.foot_modes[0])) is not None:
+                    return fault  # (it stopped at a sample instant)
+                settled = False
+            # What the chain cannot take: an event, a mode decision, a shorter step.
+            if not settled and (fault := self.settle_contacts()[1]) is not None:
+                return fault
+            stop = clock.interval_end(motion.next_sample_s, end_time)
+            fault = self.run_until(stop, duration, until_impact=clock.resample_at_impact)
+            if fault is not None:
+                return fault
+            self.interval_counts["loop"] += 1
+            settled = True
+            if clock.is_due(motion.next_sample_s, motion.time):
+                if (fault := rules.sample(motion.foot_modes[0])) is not None:
+                    return fault
+                settled = False
+        if clock.is_due(motion.next_sample_s, motion.time):
+            if (fault := rules.sample(motion.foot_modes[0])) is not None:
+                return fault  # (a chain that ended at a sample instant)
+            held_modes, fault = self.settle_contacts()
+            if held_modes:
+                # Nothing changes the state before the next advance: an observation before it
+                # (the env's, after every period) reads these outputs rather than evaluating.
+                motion.observed = self.bindings.of(motion).observe
+            return fault
+        return None
+
+    def run_chain(self, end_time: float) -> bool:
+        """The event-free sample intervals ahead in one compiled call (:mod:`.sample_chain`);
+        False if it took none (an event, or a state the chain does not cover, is next)."""
+        motion, chains = self.motion, self.bindings.chains
+        if (
+            chains is None
+            or motion.domain.kind not in CHAIN_KINDS
+            or self.recorder.enabled
+            or self.stepper.separating
+        ):
+            return False
+        residual = motion.held_per_motor[self.bindings.actuator_order(motion.stance)]
+        run = chains.run(
+            (motion.stance, motion.domain.kind),
+            self._load,
+            state=motion.x,
+            tolerance=self.bindings.tolerance,
+            time=motion.time,
+            end_time=end_time,
+            next_sample_s=motion.next_sample_s,
+            step_length=self.stepper.step_length,
+            reference=motion.reference_sample,
+            residual=residual,
+            mu=motion.mu,
+            reference_mode=reference_mode(motion.foot_modes[0]),
+        )
+        if run is None:
+            return False
+        motion.x, motion.time = run.state, run.time
+        self.interval_counts["chain"] += run.intervals
+        self.stepper.guards, self.stepper.step_length = run.guards, run.step_length
+        motion.reference_sample, motion.next_sample_s = run.reference, run.next_sample_s
+        motion.held = run.reference + residual
+        return True
+
+    def settle_contacts(self) -> tuple[bool, Fault | None]:
+        """After a new sample: decide the contact modes again if the new input leaves the
+        current ones (a cone or normal-force guard not positive): the contact problem now has
+        a known input. First: True if they hold (the domain's ``observe`` function then holds
+        its outputs at the current state and input); second: the fault of the decision."""
+        motion = self.motion
+        kind = motion.domain.kind
+        observe = self.bindings.of(motion).observe
+        self.bindings.load(observe, motion, motion.x, 0.0)
+        observe.evaluate()
+        guards = observe.res.guards
+        if (guards[_INPUT_GUARD_MASKS[kind]] <= 0).any():
+            return False, self.rules.resolve_contacts(stopped=None, always_log=False)
+        self.stepper.guards = guards.copy()
+        return True, None
+
+    def integrate_until(self, end_time: float) -> Fault | None:
+        """One compiled call towards ``end_time`` (:class:`.stepping.EventStepper`), then the
+        transition of the guard that reached zero in it, if one did."""
+        motion, bindings = self.motion, self.bindings
+        outcome = self.stepper.advance(
+            bindings.of(motion),
+            self._load,
+            motion.x,
+            motion.time,
+            end_time,
+        )
+        if self.recorder.enabled and outcome.substeps.shape[1]:  # (off the hot path)
+            self.recorder.steps(
+                outcome.start_time,
+                outcome.step_length,
+                outcome.substeps,
+                motion.stance,
+                motion.domain,
+                bindings.to_motors(motion.stance, motion.held),
+            )
+        motion.x, motion.time = outcome.state.copy(), outcome.time
+        if outcome.fault is not None:
+            reason, detail = outcome.fault.reason, outcome.fault.detail
+            if reason == "step_underflow":
+                observation = bindings.observe(motion, motion.domain, motion.held)
+                detail += f" (contact force {observation.contact_force} N)"
+            return self.rules.fault(reason, detail)
+        if outcome.located:
+            self.record_sample()
+        if outcome.guard is None:
+            return None
+        if self.unseen_slide(outcome.guard):
+            settled, fault = self.settle_unseen_slide(end_time)
+            if settled:
+                return fault
+        return self.rules.handle(outcome.guard)
+
+    def unseen_slide(self, slot: GuardSlot) -> bool:
+        """A slide entered from rest at this very instant stops again at once: its acceleration
+        is zero to round-off, so no step, however short, sees the foot move."""
+        motion = self.motion
+        if slot.guard is not Guard.STOP or motion.domain.kind != "slip":
+            return False
+        events = self.log_book.events
+        if (
+            not events
+            or events[-1].time != motion.time
+            or events[-1].domain_after is not motion.domain
+        ):
+            return False
+        velocity = self.biped.evaluate(motion.q, motion.qd).feet[motion.stance].velocity[0]
+        return abs(float(velocity)) <= GROUND_TOL
+
+    def settle_unseen_slide(self, end_time: float) -> tuple[bool, Fault | None]:
+        """The limit of a slide that cannot be seen to start (:meth:`unseen_slide`).
+
+        Left alone, the slide stops at once, the foot at rest slides again, and the events
+        accumulate at one instant (``zeno``). At rest with zero slip acceleration the stick
+        solution lies on the cone boundary: sticking and slipping give the same motion there,
+        and the sequence converges to whichever of the two stays consistent as time goes on
+        (the Filippov solution). Both are tried over a probe of ``SLIDE_PROBE_S``, sticking first
+        (static friction), each kept only if every guard of its domain is positive at the end;
+        the probe, far shorter than any time scale of the robot, becomes the first step of the
+        mode kept. False (neither mode holds over the probe: the fault stands) leaves the state
+        untouched; second, the fault that logging the edge may bring (Zeno)."""
+        motion = self.motion
+        probe = min(SLIDE_PROBE_S, end_time - motion.time)
+        if probe <= 0:
+            return False, None
+        before = self.rules.snapshot()
+        for domain in (Domain.STICK, motion.domain):
+            step = self.bindings.of(motion, domain).step
+            self.bindings.load(step, motion, motion.x, probe, domain)
+            step.evaluate()
+            res = step.res
+            if not (np.all(np.isfinite(res.x_next)) and res.error[0] <= 1.0):
+                continue
+            if not (res.guards > 0).all():
+                continue
+            motion.x, motion.time = res.x_next.copy(), motion.time + probe
+            if domain is not motion.domain:
+                motion.domain = domain
+                edge = edge_name(before.domain, domain, impact=False)
+                if (fault := self.rules.log(before, edge)) is not None:
+                    return True, fault
+            self.stepper.guards = res.guards.copy()
+            self.record_sample()
+            return True, None
+        return False, None
+
+    def record_sample(self) -> None:
+        """The current state in the trajectory recording, if one is kept."""
+        if not self.recorder.enabled:
+            return
+        motion = self.motion
+        self.recorder.sample(
+            motion.time,
+            motion.x,
+            motion.stance,
+            motion.domain,
+            self.bindings.to_motors(motion.stance, motion.held),
+        )
