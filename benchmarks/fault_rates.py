@@ -35,6 +35,7 @@ import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from evaluation.episode import play_episode
 from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
@@ -57,6 +58,16 @@ CONTROLLERS = REFERENCE_CONTROLLERS
 _CONTROL_PERIOD_S = 0.01
 
 
+class _Exploration:
+    """Residual actions as PPO explores them: Gaussian with ``std``, clipped to the box."""
+
+    def __init__(self, std: float, seed: int):
+        self.std, self._rng = std, np.random.default_rng(seed)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.clip(self._rng.normal(0.0, self.std, 4), -1, 1).astype(np.float32), state
+
+
 def episode(task: dict[str, Any]) -> dict[str, Any]:
     """One episode of ``task``; its ending, speed and fault detail."""
     kwargs: dict[str, Any] = {
@@ -70,13 +81,10 @@ def episode(task: dict[str, Any]) -> dict[str, Any]:
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*is out of date.*")
         env = gym.make(task["env_id"], max_episode_steps=steps, **kwargs)
-    rng = np.random.default_rng(task["seed"])
-    _, info = env.reset(seed=9000 + task["seed"])
-    x0, n, terminated, truncated = info["x_position"], 0, False, False
-    while not (terminated or truncated):
-        action = np.clip(rng.normal(0.0, task["std"], 4), -1, 1).astype(np.float32)
-        _, _, terminated, truncated, info = env.step(action)
-        n += 1
+    played = play_episode(
+        env, _Exploration(task["std"], task["seed"]), seed=9000 + task["seed"], watchdog=False
+    )
+    terminated, info, n = played.terminated, played.info, played.steps
     reason = info["termination_reason"]
     if not terminated:
         ending = "survived"
@@ -94,7 +102,7 @@ def episode(task: dict[str, Any]) -> dict[str, Any]:
         "ending": ending,
         "detail": detail,
         "seconds_run": n * _CONTROL_PERIOD_S,
-        "speed_mps": (info["x_position"] - x0) / (n * _CONTROL_PERIOD_S),
+        "speed_mps": played.mean_speed_mps,
     }
 
 

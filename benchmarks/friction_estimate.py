@@ -20,12 +20,13 @@ from __future__ import annotations
 import argparse
 import math
 
-import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from evaluation.episode import play_episode
 from evaluation.gait_ranges import MU_GRID  # the library's friction grid
 from evaluation.runner import make_env
+from slippery_biped_env.policy import ReferencePolicy
 
 #: Dry ground onto a 2 m ice patch 1.5 m ahead, then dry ground again (the transitions layout).
 PATCHES = ((1.5, 3.5, 0.05),)
@@ -43,18 +44,23 @@ def step_ends(mu, seed: int, seconds: float, controller: str, patches=None) -> l
         },
         seconds,
     )
-    _, info = env.reset(seed=seed)
-    rows, slid, ground, steps = [], False, info["mu"], info["steps_walked"]
-    zero = np.zeros(env.action_space.shape)
-    terminated = truncated = False
-    while not (terminated or truncated):
-        _, _, terminated, truncated, info = env.step(zero)
-        if info["mu"] != ground:
-            ground, slid = info["mu"], False
-        slid |= "slip" in info["foot_modes"]
-        if info["steps_walked"] > steps:
-            steps = info["steps_walked"]
-            rows.append({"mu": info["mu"], "estimate": info["friction_estimate"], "slid": slid})
+    rows: list[dict] = []
+    seen = {"slid": False, "ground": math.nan, "steps": 0}
+
+    def at_reset(observation, info) -> None:
+        seen.update(ground=info["mu"], steps=info["steps_walked"])
+
+    def at_step(step, observation, action, reward, terminated, truncated, info) -> None:
+        if info["mu"] != seen["ground"]:
+            seen.update(ground=info["mu"], slid=False)
+        seen["slid"] = seen["slid"] or "slip" in info["foot_modes"]
+        if info["steps_walked"] > seen["steps"]:
+            seen["steps"] = info["steps_walked"]
+            rows.append(
+                {"mu": info["mu"], "estimate": info["friction_estimate"], "slid": seen["slid"]}
+            )
+
+    play_episode(env, ReferencePolicy(), seed=seed, on_reset=at_reset, on_step=at_step)
     env.close()
     return rows
 

@@ -16,11 +16,12 @@ import math
 import time
 
 import gymnasium as gym
-import numpy as np
 
 import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
+from evaluation.episode import play_episode
 from slippery_biped_env.envs import ENV_ID
 from slippery_biped_env.gait.poincare import NoConsistentStart
+from slippery_biped_env.policy import ReferencePolicy
 
 FRICTIONS = (0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)
 GAITS = ("sticky-0.30", "slippery-0.30")
@@ -38,8 +39,21 @@ def episode(physics: str, gait: str, mu: float, controller: str, seconds: float)
         reference_controller=controller,
         max_episode_steps=None,
     )
+    walked = {"steps": 0, "at": 0}  # steps walked, and the period of the last one
+
+    def count_steps(k, observation, action, reward, terminated, truncated, info) -> None:
+        if info["steps_walked"] > walked["steps"]:
+            walked.update(steps=info["steps_walked"], at=k)
+
     try:
-        _, info = env.reset(seed=0)
+        played = play_episode(
+            env,
+            ReferencePolicy(),
+            seed=0,
+            max_steps=round(seconds / env.unwrapped.control_period),
+            on_step=count_steps,
+            watchdog=False,
+        )
     except NoConsistentStart:  # the gait's start has no consistent impact on this ground
         return {
             "steps": 0,
@@ -48,24 +62,17 @@ def episode(physics: str, gait: str, mu: float, controller: str, seconds: float)
             "speed": math.nan,
             "mcot": math.nan,
         }
-    start_x, period = info["x_position"], env.unwrapped.control_period
-    steps, reason, last_step_at = 0, None, 0
-    for k in range(round(seconds / period)):
-        _, _, terminated, _, info = env.step(np.zeros(4))
-        if info["steps_walked"] > steps:
-            steps, last_step_at = info["steps_walked"], k
-        if terminated:
-            reason = info["termination_reason"]
-            break
-    duration = (k + 1) * period
-    env.close()
-    if reason is None and (k - last_step_at) * period > 3.0:
+    finally:
+        env.close()
+    steps, info = walked["steps"], played.info
+    reason = played.termination_reason if played.terminated else None
+    if reason is None and (played.steps - walked["at"]) * played.control_period_s > 3.0:
         reason = "no_progress"
     return {
         "steps": steps,
         "slip_mm": 1e3 * info["slip_distance"] / steps if steps else float("nan"),
         "reason": reason or "-",
-        "speed": (info["x_position"] - start_x) / duration,
+        "speed": played.mean_speed_mps,
         "mcot": info["mcot_plus"],
     }
 

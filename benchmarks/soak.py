@@ -43,6 +43,7 @@ import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from evaluation.episode import play_episode
 from slippery_biped_env.atomic import write_text
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
@@ -120,6 +121,17 @@ class Report:
         }
 
 
+class _Uniform:
+    """Residual actions drawn uniformly from the box scaled by ``amplitude``, from the soak's own
+    generator (so a soak is one random stream, episode after episode)."""
+
+    def __init__(self, rng: np.random.Generator, amplitude: float):
+        self._rng, self.amplitude = rng, amplitude
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.amplitude * self._rng.uniform(-1.0, 1.0, 4), state
+
+
 def _painleve_ending(env: gym.Env, config: dict[str, Any]) -> dict[str, Any]:
     """A painleve ending's mu and Painleve quantity, from the fault's evidence."""
     fault = getattr(env.unwrapped._backend, "simulator", None)
@@ -192,38 +204,51 @@ class Soak:
         env = self.env(config["gait"], config["controller"], config["layout"])
         env.unwrapped.reset_noise_scale = config["reset_noise_scale"]
         report.episodes += 1
-        step = 0
-        try:
-            observation, info = env.reset(seed=config["seed"])
+        seen = {"step": 0, "start_x": 0.0, "energy": 0.0}
+
+        def at_reset(observation, info) -> None:
             config["mu"] = info["mu"]
-            start_x, energy = info["x_position"], info["energy"]
-            self._check(observation, 0.0, info, start_x, "reset")
-            while report.steps < args.steps:
-                action = config["amplitude"] * rng.uniform(-1.0, 1.0, 4)
-                observation, reward, terminated, truncated, info = env.step(action)
-                step += 1
-                report.steps += 1
-                progress.update()
-                self._check(observation, reward, info, start_x, "step")
-                self._energy(info, energy, {**config, "step": step})
-                energy = info["energy"]
-                if terminated:
-                    reason = info["termination_reason"]
-                    report.terminations[reason] += 1
-                    if reason == "painleve":
-                        report.painleve.append(_painleve_ending(env, config))
-                    elif reason in FAULT_REASONS:
-                        fault = getattr(env.unwrapped._backend, "simulator", None)
-                        detail = None if fault is None or fault.fault is None else fault.fault
-                        report.other_faults.append(
-                            {**config, "reason": reason, "step": step, "detail": str(detail)[:400]}
-                        )
-                    if reason not in NAMED_REASONS:
-                        report.unnamed_terminations[str(reason)] += 1
-                    return
-                if truncated:
-                    report.truncated += 1
-                    return
+            seen.update(start_x=info["x_position"], energy=info["energy"])
+            self._check(observation, 0.0, info, seen["start_x"], "reset")
+
+        def at_step(step, observation, action, reward, terminated, truncated, info) -> None:
+            seen["step"] = step
+            report.steps += 1
+            progress.update()
+            self._check(observation, reward, info, seen["start_x"], "step")
+            self._energy(info, seen["energy"], {**config, "step": step})
+            seen["energy"] = info["energy"]
+
+        try:
+            played = play_episode(
+                env,
+                _Uniform(rng, config["amplitude"]),
+                seed=config["seed"],
+                max_steps=max(0, args.steps - report.steps),
+                on_reset=at_reset,
+                on_step=at_step,
+                watchdog=False,
+            )
+            if played.terminated:
+                reason = played.info["termination_reason"]
+                report.terminations[reason] += 1
+                if reason == "painleve":
+                    report.painleve.append(_painleve_ending(env, config))
+                elif reason in FAULT_REASONS:
+                    fault = getattr(env.unwrapped._backend, "simulator", None)
+                    detail = None if fault is None or fault.fault is None else fault.fault
+                    report.other_faults.append(
+                        {
+                            **config,
+                            "reason": reason,
+                            "step": played.steps,
+                            "detail": str(detail)[:400],
+                        }
+                    )
+                if reason not in NAMED_REASONS:
+                    report.unnamed_terminations[str(reason)] += 1
+            elif played.truncated:
+                report.truncated += 1
         except KeyboardInterrupt:
             raise
         except Exception as error:  # the soak's purpose: count what escapes, then go on
@@ -232,7 +257,7 @@ class Soak:
                     "type": type(error).__name__,
                     "message": str(error)[:300],
                     "config": config,
-                    "step": step,
+                    "step": seen["step"],
                     "where": traceback.format_exc(limit=-3)[-600:],
                 }
             )

@@ -26,17 +26,42 @@ import tempfile
 import warnings
 from collections.abc import Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from evaluation.episode import play_episode
 from evaluation.policies import load_policy
-from evaluation.runner import StepTimeout, make_env, step_alarm
+from evaluation.runner import make_env
 from slippery_biped_env.atomic import replace_folder
 
 __all__ = ["NAMESPACE", "dataset_id", "minari_available", "save_reference_dataset"]
 
 NAMESPACE = "slippery-biped/reference"
+
+
+@dataclass
+class _Transitions:
+    """One episode's columns, as Minari's ``EpisodeBuffer`` takes them (the start's observation
+    first, then one row per step)."""
+
+    observations: list[np.ndarray] = field(default_factory=list)
+    actions: list[np.ndarray] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    terminations: list[bool] = field(default_factory=list)
+    truncations: list[bool] = field(default_factory=list)
+
+    def reset(self, observation: np.ndarray, info: dict[str, Any]) -> None:
+        self.observations.append(observation)
+
+    def step(self, step, observation, action, reward, terminated, truncated, info) -> None:
+        self.observations.append(observation)
+        self.actions.append(action)
+        self.rewards.append(float(reward))
+        self.terminations.append(bool(terminated))
+        self.truncations.append(bool(truncated))
 
 
 def minari_available() -> bool:
@@ -98,25 +123,17 @@ def save_reference_dataset(
     for episode in range(episodes):
         mu = float(frictions[episode % len(frictions)])
         options = {"friction": mu}
-        observation, _ = env.reset(seed=episode, options=options)
-        observations, actions, rewards, terminations, truncations = [observation], [], [], [], []
-        state, start, done = None, np.ones((1,), dtype=bool), False
-        try:
-            with step_alarm() as arm:
-                while not done:
-                    action, state = policy.predict(observation, state, start, deterministic=True)
-                    start = np.zeros((1,), dtype=bool)
-                    action = np.asarray(action, dtype=env.action_space.dtype)
-                    arm(True)
-                    observation, reward, terminated, truncated, _ = env.step(action)
-                    arm(False)
-                    observations.append(observation)
-                    actions.append(action)
-                    rewards.append(float(reward))
-                    terminations.append(bool(terminated))
-                    truncations.append(bool(truncated))
-                    done = terminated or truncated
-        except StepTimeout:  # the simulator hung: leave the episode out, start a fresh env
+        recorded = _Transitions()
+        played = play_episode(
+            env,
+            policy,
+            seed=episode,
+            options=options,
+            on_reset=recorded.reset,
+            on_step=recorded.step,
+            action_dtype=env.action_space.dtype,
+        )
+        if played.timed_out:  # the simulator hung: leave the episode out, start a fresh env
             env.close()
             env = make_env(kwargs, episode_seconds)
             continue
@@ -125,11 +142,11 @@ def save_reference_dataset(
                 id=len(buffers),
                 seed=episode,
                 options=options,
-                observations=observations,
-                actions=actions,
-                rewards=rewards,
-                terminations=terminations,
-                truncations=truncations,
+                observations=recorded.observations,
+                actions=recorded.actions,
+                rewards=recorded.rewards,
+                terminations=recorded.terminations,
+                truncations=recorded.truncations,
                 infos={},
             )
         )

@@ -17,16 +17,17 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 import slippery_biped_env
+from evaluation.episode import play_episode
 from evaluation.runner import make_env
 from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.envs import DEFAULT_REFERENCE_RATE_HZ, LATEST_ENV_ID
 from slippery_biped_env.gait import gait_path, load_gait
 from slippery_biped_env.metrics import WALKABLE_RATE, walks
+from slippery_biped_env.policy import ReferencePolicy
 
 __all__ = [
     "CONTROLLERS",
@@ -52,28 +53,21 @@ CONTROLLERS = REFERENCE_CONTROLLERS
 def episode(gait: str, controller: str, mu: float, seed: int, seconds: float) -> dict:
     """One zero-residual episode: survival, mean hip speed, MCOT+, how it ended."""
     env = make_env({"gait": gait, "reference_controller": controller, "friction": mu}, seconds)
-    _, info = env.reset(seed=seed)
-    start_x, steps, terminated, truncated = info["x_position"], 0, False, False
-    zero = np.zeros(4)  # (the residual action: the reference alone)
-    while not (terminated or truncated):
-        _, _, terminated, truncated, info = env.step(zero)
-        steps += 1
-    base: Any = env.unwrapped  # SlipperyBipedEnv
-    duration = steps * float(base.control_period)
-    speed = (info["x_position"] - start_x) / duration if duration else math.nan
-    nominal = load_gait(gait).speed_mps
+    played = play_episode(env, ReferencePolicy(), seed=seed, watchdog=False)
     env.close()
+    nominal = load_gait(gait).speed_mps
+    survived, info, speed = not played.terminated, played.info, played.mean_speed_mps
     return {
         "gait": gait,
         "controller": controller,
         "mu": mu,
         "seed": seed,
-        "survived": not terminated,
+        "survived": survived,
         "termination": info["termination_reason"],
         "speed_mps": speed,
         "nominal_speed_mps": nominal,
         "mcot_plus": info["mcot_plus"],
-        "walks": walks(not terminated, speed, nominal),
+        "walks": walks(survived, speed, nominal),
     }
 
 

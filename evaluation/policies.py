@@ -20,7 +20,7 @@ from slippery_biped_env.control import REFERENCE_CONTROLLERS  # what the referen
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
 from slippery_biped_env.gait.library import FAMILIES
-from slippery_biped_env.policy import Policy
+from slippery_biped_env.policy import Policy, ReferencePolicy
 
 __all__ = [
     "ADAPTIVE_REFERENCES",
@@ -132,8 +132,6 @@ def resolve_agents(names: list[str] | None) -> list[Candidate]:
 def load_policy(agent: str, action_space: Any) -> Policy:
     """The policy of ``agent``, ready to ``predict`` (runs inside the worker processes)."""
     if agent in REFERENCE_AGENTS:
-        from agents import ReferencePolicy  # the zero residual: the env's reference alone
-
         return ReferencePolicy(int(np.prod(action_space.shape)))
     for shipped in _shipped():
         if shipped.name == agent:

@@ -13,8 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from evaluation.episode import play_episode
 from evaluation.policies import load_policy
-from evaluation.runner import STEP_TIMEOUT, StepTimeout, make_env, step_alarm
+from evaluation.runner import make_env
 
 __all__ = ["JOINTS", "Rollout", "record"]
 
@@ -102,24 +103,17 @@ def record(
             rollout.frame_time_s.append(step * rollout.control_period_s)
 
     try:
-        observation, info = env.reset(seed=seed)
-        sample(0, observation, info)
-        state, start, step, done = None, np.ones((1,), dtype=bool), 0, False
-        with step_alarm() as arm:
-            while not done:
-                action, state = policy.predict(observation, state, start, deterministic=True)
-                start = np.zeros((1,), dtype=bool)
-                try:
-                    arm(True)
-                    observation, _, terminated, truncated, info = env.step(action)
-                    arm(False)
-                except StepTimeout:  # the simulator hung: keep what was recorded
-                    info = {"termination_reason": STEP_TIMEOUT}
-                    break
-                step += 1
-                sample(step, observation, info)
-                done = terminated or truncated
-        rollout.termination_reason = info["termination_reason"]
+        episode = play_episode(
+            env,
+            policy,
+            seed=seed,
+            on_reset=lambda observation, info: sample(0, observation, info),
+            on_step=lambda step, observation, action, reward, terminated, truncated, info: sample(
+                step, observation, info
+            ),
+        )
+        ended = episode.terminated or episode.timed_out  # (a hung step: what was recorded stays)
+        rollout.termination_reason = episode.termination_reason if ended else None
     finally:
         env.close()
     return rollout

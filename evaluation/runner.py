@@ -14,19 +14,16 @@ distance and mean speed are over the whole episode.
 from __future__ import annotations
 
 import math
-import signal
-import threading
 import time
 import warnings
 from collections import OrderedDict
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import slippery_biped_env  # noqa: F401  (registers the env)
+from evaluation.episode import STEP_TIMEOUT, STEP_TIMEOUT_S, StepTimeout, play_episode, step_alarm
 from evaluation.policies import Policy, load_policy
 from evaluation.results import TIME_LIMIT, EpisodeResult
 from evaluation.sweep import EpisodeSpec
@@ -48,44 +45,6 @@ __all__ = [
 
 #: ``termination_reason`` of an episode whose start the env could not make consistent with mu.
 NO_CONSISTENT_START = "no_consistent_start"
-#: ``termination_reason`` of an episode one of whose env steps used more than
-#: :data:`STEP_TIMEOUT_S` of CPU time: the simulator hung. A 10 ms step normally takes well under
-#: a millisecond; the simulator's own substep budget ends a runaway step as ``substep_budget``
-#: within about 12 s (measured, on a loaded machine), and this guard is far above that so that
-#: the named, deterministic fault always comes first. CPU time, not wall time, so that other
-#: work on the machine cannot end an episode. The env is then discarded.
-STEP_TIMEOUT = "step_timeout"
-STEP_TIMEOUT_S = 60.0
-
-
-class StepTimeout(Exception):
-    """Raised by the alarm inside a hung env step."""
-
-
-def _expire(signum: int, frame: Any) -> None:
-    raise StepTimeout
-
-
-@contextmanager
-def step_alarm() -> Iterator[Callable[[bool], None]]:
-    """``arm(True)`` before a step, ``arm(False)`` after: SIGPROF interrupts a step that uses more
-    than :data:`STEP_TIMEOUT_S` of this process's CPU time. Signals reach only the main thread;
-    elsewhere steps are unguarded."""
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda on: None
-        return
-    previous = signal.signal(signal.SIGPROF, _expire)
-
-    def arm(on: bool) -> None:
-        signal.setitimer(signal.ITIMER_PROF, STEP_TIMEOUT_S if on else 0.0)
-
-    try:
-        yield arm
-    finally:
-        signal.setitimer(signal.ITIMER_PROF, 0.0)
-        signal.signal(signal.SIGPROF, previous)
-
-
 _CACHE_SIZE = 24  # envs kept per worker process (the default sweep has 16 reference configs)
 _envs: OrderedDict[tuple[Any, ...], gym.Env] = OrderedDict()
 _policies: dict[tuple[str, tuple[Any, ...]], Policy] = {}
@@ -163,52 +122,45 @@ def run_episode(
         )
 
     walked_steps = 0
+    window = (0.0, 0.0, 0)  # hip x, slip, steps at the steady window's start
+    steady_work_j = 0.0
+
+    def check_friction(observation: np.ndarray, info: dict[str, Any]) -> None:
+        nonlocal window
+        if info["mu"] != spec.mu and not kwargs.get("friction_patches"):
+            raise RuntimeError(f"{spec.env_id} did not take the episode's friction {spec.mu}")
+        window = (info["x_position"], info["slip_distance"], 0)
+
+    def account(steps: int, observation, action, reward, terminated, truncated, info) -> None:
+        nonlocal walked_steps, window, steady_work_j
+        walked_steps = info["steps_walked"]
+        edge = None if patch is None or len(patch_times) == 2 else patch[len(patch_times)]
+        if edge is not None and info["x_position"] >= edge:  # the patch's start, then end
+            patch_times.append(steps * period)
+        if steps > transient_steps:
+            steady_work_j += info["positive_work"]
+        elif steps == transient_steps:
+            window = (info["x_position"], info["slip_distance"], walked_steps)
+
     try:
-        observation, info = env.reset(seed=spec.seed, options={"friction": spec.reset_mu})
+        record = play_episode(
+            env,
+            policy,
+            seed=spec.seed,
+            options={"friction": spec.reset_mu},
+            on_reset=check_friction,
+            on_step=account,
+        )
     except NoConsistentStart:  # the env found no start consistent with this friction
         return row(NO_CONSISTENT_START, 0, 0.0, math.nan, math.nan)
-    if info["mu"] != spec.mu and not dict(spec.env_kwargs).get("friction_patches"):
-        raise RuntimeError(f"{spec.env_id} did not take the episode's friction {spec.mu}")
-    start_x = info["x_position"]
-    window = (start_x, info["slip_distance"], 0)  # hip x, slip, steps at the window's start
-    steady_work_j = 0.0
-    state, episode_start = None, np.ones((1,), dtype=bool)
-    steps, reason = 0, TIME_LIMIT
-    with step_alarm() as arm:
-        while True:
-            action, state = policy.predict(
-                observation, state=state, episode_start=episode_start, deterministic=True
-            )
-            episode_start = np.zeros((1,), dtype=bool)
-            try:
-                arm(True)
-                observation, _, terminated, truncated, info = env.step(action)
-                arm(False)
-            except StepTimeout:
-                reason = STEP_TIMEOUT
-                break
-            steps += 1
-            walked_steps = info["steps_walked"]
-            edge = None if patch is None or len(patch_times) == 2 else patch[len(patch_times)]
-            if edge is not None and info["x_position"] >= edge:  # the patch's start, then end
-                patch_times.append(steps * period)
-            if steps > transient_steps:
-                steady_work_j += info["positive_work"]
-            elif steps == transient_steps:
-                window = (info["x_position"], info["slip_distance"], walked_steps)
-            if terminated:
-                reason = str(info["termination_reason"])
-                break
-            if truncated:
-                break
-    distance = info["x_position"] - start_x
+    info, steps = record.info, record.steps
     if steps <= transient_steps:  # ended inside the transient: no steady window
         mcot, slip = math.nan, math.nan
     else:
         mcot = mcot_plus(steady_work_j, mass_kg, gravity, info["x_position"] - window[0])
         window_steps = walked_steps - window[2]
         slip = (info["slip_distance"] - window[1]) / window_steps if window_steps else math.nan
-    return row(reason, steps, distance, mcot, slip)
+    return row(record.termination_reason, steps, record.distance_m, mcot, slip)
 
 
 def run_chunk(specs: list[EpisodeSpec], episode_seconds: float, transient_seconds: float):

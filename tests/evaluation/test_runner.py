@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from agents import ReferencePolicy
-from evaluation import runner
+from evaluation import episode, runner
 from evaluation.runner import make_env, run_episode
 from evaluation.sweep import EpisodeSpec, frozen_kwargs
 
@@ -118,7 +118,7 @@ class HangingWalker(ScriptedWalker):
 
 
 def test_a_hung_env_step_ends_the_episode_as_a_fault(monkeypatch):
-    monkeypatch.setattr(runner, "STEP_TIMEOUT_S", 0.2)
+    monkeypatch.setattr(episode, "STEP_TIMEOUT_S", 0.2)  # the one episode loop's alarm
     started = time.perf_counter()
     row = _run(HangingWalker(0.3))
     assert time.perf_counter() - started < 2.0  # interrupted, not waited for
