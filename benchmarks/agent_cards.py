@@ -25,6 +25,7 @@ from pathlib import Path
 from agents import shipped_agents
 from agents.cards import write_card
 from evaluation.stats import median_iqr, wilson_interval
+from slippery_biped_env.envs import EPISODE_SECONDS
 
 REFERENCE = "reference-slippery"
 
@@ -101,7 +102,7 @@ def main() -> None:
         write_card(agent.path, evaluation=evaluation, weaknesses=weaknesses)
         numbers = {
             "seeds": seeds,
-            "episode_seconds": 30.0,
+            "episode_seconds": EPISODE_SECONDS,
             "per_mu": {f"{mu:g}": s for mu, s in stats[agent.name].items()},
         }
         (agent.path / "evaluation.json").write_text(json.dumps(numbers, indent=2) + "\n")

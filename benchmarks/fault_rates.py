@@ -37,7 +37,7 @@ from tqdm import tqdm
 import slippery_biped_env  # noqa: F401  (registers the envs)
 from evaluation.episode import play_episode
 from slippery_biped_env.control import REFERENCE_CONTROLLERS
-from slippery_biped_env.envs import LATEST_ENV_ID
+from slippery_biped_env.envs import DEFAULT_CONTROL_PERIOD_S, EPISODE_SECONDS, LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 
 SCENARIOS: dict[str, dict[str, Any]] = {
@@ -51,11 +51,10 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "gaits": ("sticky-0.30", "slippery-0.30"),
         "stds": (0.0,),
         "mus": (0.03, 0.05, 0.08, 0.1, 0.15, 0.2),
-        "seconds": 30.0,
+        "seconds": EPISODE_SECONDS,
     },
 }
 CONTROLLERS = REFERENCE_CONTROLLERS
-_CONTROL_PERIOD_S = 0.01
 
 
 class _Exploration:
@@ -77,14 +76,14 @@ def episode(task: dict[str, Any]) -> dict[str, Any]:
     }
     if task["reference_rate"] != "default":
         kwargs["reference_rate"] = task["reference_rate"]
-    steps = round(task["seconds"] / _CONTROL_PERIOD_S)
+    steps = round(task["seconds"] / DEFAULT_CONTROL_PERIOD_S)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*is out of date.*")
         env = gym.make(task["env_id"], max_episode_steps=steps, **kwargs)
     played = play_episode(
         env, _Exploration(task["std"], task["seed"]), seed=9000 + task["seed"], watchdog=False
     )
-    terminated, info, n = played.terminated, played.info, played.steps
+    terminated, info = played.terminated, played.info
     reason = info["termination_reason"]
     if not terminated:
         ending = "survived"
@@ -101,7 +100,7 @@ def episode(task: dict[str, Any]) -> dict[str, Any]:
         **task,
         "ending": ending,
         "detail": detail,
-        "seconds_run": n * _CONTROL_PERIOD_S,
+        "seconds_run": played.duration_s,
         "speed_mps": played.mean_speed_mps,
     }
 

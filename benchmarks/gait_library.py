@@ -37,6 +37,7 @@ from evaluation.gait_ranges import (
     record,
     report,
 )
+from slippery_biped_env.envs import EPISODE_SECONDS
 from slippery_biped_env.gait.library import INDEX_PATH
 
 
@@ -44,7 +45,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("gaits", nargs="*", help="gait files or shipped names")
     parser.add_argument("--seeds", type=int, default=20)
-    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--seconds", type=float, default=EPISODE_SECONDS)
     parser.add_argument("--mus", default=",".join(map(str, MU_GRID)), help="comma-separated")
     parser.add_argument("--controllers", default=",".join(CONTROLLERS))
     parser.add_argument("--output", type=Path, default=Path("gait_library.jsonl"))

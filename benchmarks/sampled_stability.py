@@ -23,6 +23,7 @@ from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.gait import load_gait
 from slippery_biped_env.gait.poincare import PoincareMap, analyse_gait
 from slippery_biped_env.hybrid import HybridSimulator, SampleClock
+from slippery_biped_env.hybrid.integrator import ANALYSIS_TOLERANCE
 
 CLOCKS = {"continuous": None, "1000Hz": SampleClock(1e-3)}
 
@@ -33,7 +34,7 @@ def iterate(gait_name: str, controller: str, clock: SampleClock | None, steps: i
     biped = BipedDynamics.from_robot(gait.robot)
     feedback = gait.reference_controller(controller)
     sim = HybridSimulator(
-        biped, feedback, friction=gait.design_mu, tolerance=1e-11, sample_clock=clock
+        biped, feedback, friction=gait.design_mu, tolerance=ANALYSIS_TOLERANCE, sample_clock=clock
     )
     chart = PoincareMap(sim)
     point = chart.chart(*gait.pre_impact, chart.labelling.stance_leg) + 1e-3

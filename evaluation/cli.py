@@ -16,6 +16,9 @@ from dataclasses import dataclass, replace
 from datetime import datetime
 from pathlib import Path
 
+from slippery_biped_env.envs import EPISODE_SECONDS
+from slippery_biped_env.metrics import STEADY_AFTER_S
+
 __all__ = ["DEFAULT", "QUICK", "Preset", "build_parser", "main"]
 
 
@@ -27,8 +30,8 @@ class Preset:
     seeds: int = 5
     gaits: tuple[str, ...] | None = None  # None: the references' gaits at the paper's speeds
     controllers: tuple[str, ...] | None = None  # None: every reference controller
-    episode_seconds: float = 30.0
-    transient_seconds: float = 5.0
+    episode_seconds: float = EPISODE_SECONDS
+    transient_seconds: float = STEADY_AFTER_S
 
 
 DEFAULT = Preset()
@@ -149,14 +152,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         metavar="S",
-        help="episode length in simulated seconds (default: 30, 3000 env steps)",
+        help=f"episode length in simulated seconds (default: {EPISODE_SECONDS:g})",
     )
     grid.add_argument(
         "--transient-seconds",
         type=float,
         default=None,
         metavar="S",
-        help="start of each episode left out of MCOT+ and slip (default: 5)",
+        help=f"start of each episode left out of MCOT+ and slip (default: {STEADY_AFTER_S:g})",
     )
     run = parser.add_argument_group("running")
     run.add_argument(

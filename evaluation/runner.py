@@ -27,7 +27,7 @@ from evaluation.episode import STEP_TIMEOUT, STEP_TIMEOUT_S, StepTimeout, play_e
 from evaluation.policies import Policy, load_policy
 from evaluation.results import TIME_LIMIT, EpisodeResult
 from evaluation.sweep import EpisodeSpec
-from slippery_biped_env.envs import LATEST_ENV_ID
+from slippery_biped_env.envs import DEFAULT_CONTROL_PERIOD_S, LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.gait.poincare import NoConsistentStart
 from slippery_biped_env.metrics import mcot_plus, walks
@@ -55,7 +55,7 @@ def make_env(
 ) -> gym.Env:
     """The env (the newest version by default) with these keyword arguments, truncated after
     ``episode_seconds``."""
-    period = float(kwargs.get("control_period", 0.01))
+    period = float(kwargs.get("control_period", DEFAULT_CONTROL_PERIOD_S))
     steps = max(1, round(episode_seconds / period))
     with warnings.catch_warnings():  # an older env version is evaluated on purpose
         warnings.filterwarnings("ignore", message=".*is out of date.*")

@@ -24,10 +24,11 @@ from typing import Any
 import numpy as np
 
 from evaluation.policies import REFERENCE_CONTROLLERS, Candidate
-from slippery_biped_env.envs import LATEST_ENV_ID
+from slippery_biped_env.envs import EPISODE_SECONDS, LATEST_ENV_ID
 from slippery_biped_env.envs.backend import BACKENDS
 from slippery_biped_env.gait.adaptive import family_and_speed
 from slippery_biped_env.gait.library import load_gait
+from slippery_biped_env.metrics import STEADY_AFTER_S
 
 __all__ = [
     "PATCH_LENGTH_M",
@@ -118,8 +119,8 @@ class Sweep:
     gaits: tuple[str, ...]
     mu_grid: tuple[float, ...]
     seeds: tuple[int, ...]
-    episode_seconds: float = 30.0
-    transient_seconds: float = 5.0
+    episode_seconds: float = EPISODE_SECONDS
+    transient_seconds: float = STEADY_AFTER_S
     #: the env's ``physics`` argument for every episode (a name of ``envs.backend.BACKENDS``)
     physics: str = "hybrid"
     #: what an episode's friction means: a name of :data:`SCENARIOS`

@@ -17,7 +17,23 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["WALKABLE_RATE", "WALKING_SPEED_FRACTION", "mcot_plus", "positive_power", "walks"]
+__all__ = [
+    "CONVERGED_STEPS",
+    "STEADY_AFTER_S",
+    "WALKABLE_RATE",
+    "WALKING_SPEED_FRACTION",
+    "mcot_plus",
+    "positive_power",
+    "walks",
+]
+
+#: s: the steady window of an evaluated episode starts this long after the start and runs to the
+#: episode's end; its MCOT+ and slip per step leave the start's transient out, as the paper
+#: reports steady walking. (The env's ``info["mcot_plus"]`` is the episode so far; a gait's
+#: reproduction of the paper's figures takes its last :data:`CONVERGED_STEPS` steps.)
+STEADY_AFTER_S = 5.0
+#: The walking steps over which the paper's reproduction takes MCOT+: the converged gait's.
+CONVERGED_STEPS = 10
 
 #: A surviving run walks when its mean forward speed is at least this fraction of the nominal one.
 WALKING_SPEED_FRACTION = 0.5

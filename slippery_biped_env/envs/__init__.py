@@ -6,8 +6,10 @@ on hardware); see the env's Version History."""
 from gymnasium.envs.registration import register, registry
 
 __all__ = [
+    "DEFAULT_CONTROL_PERIOD_S",
     "DEFAULT_REFERENCE_RATE_HZ",
     "ENV_ID",
+    "EPISODE_SECONDS",
     "LATEST_ENV_ID",
     "MAX_EPISODE_STEPS",
     "V1_ENV_ID",
@@ -19,8 +21,13 @@ ENV_ID = "SlipperyBiped-v0"
 V1_ENV_ID = "SlipperyBiped-v1"
 #: The newest version: the one to train new agents on.
 LATEST_ENV_ID = "SlipperyBiped-v2"
-#: 30 s at the default 10 ms control period: 30 or more walking steps at the paper's speeds.
-MAX_EPISODE_STEPS = 3000
+#: s per env step, the env's default ``control_period``.
+DEFAULT_CONTROL_PERIOD_S = 0.01
+#: s, an episode's length (its time limit): 30 or more walking steps at the paper's speeds. The
+#: harness, the gait library's ranges and the cards measure episodes of this length.
+EPISODE_SECONDS = 30.0
+#: The registered time limit: :data:`EPISODE_SECONDS` at the default control period.
+MAX_EPISODE_STEPS = round(EPISODE_SECONDS / DEFAULT_CONTROL_PERIOD_S)
 
 #: v1's defaults that differ from v0's: speed tracking replaces progress in the reward.
 V1_KWARGS = {"progress_reward_weight": 0.0, "speed_tracking_reward_weight": 1.0}

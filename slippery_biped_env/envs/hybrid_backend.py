@@ -22,8 +22,9 @@ from slippery_biped_env.hybrid.steps import StepCounter
 
 __all__ = ["HybridBackend"]
 
-#: The env integrates to 1e-8 per step (the simulator's default is 1e-9), which lets the step
-#: grow to 2.5 ms between events: twice the speed, energy still balanced to ~1e-7 J per period.
+#: The env integrates to 1e-8 per step (the simulator's default, ``DEFAULT_TOLERANCE``, is 1e-9),
+#: which lets the step grow to 2.5 ms between events: twice the speed, energy still balanced to
+#: ~1e-7 J per period.
 MAX_SUBSTEP_S, SUBSTEPS_PER_CALL, TOLERANCE = 2.5e-3, 4, 1e-8
 
 

@@ -53,8 +53,8 @@ What the env reports:
 * contact: a foot is in contact when MuJoCo reports a contact of its sphere with the floor; the
   stance foot is the last foot to touch down (a touchdown of the swing foot makes it the stance
   foot: that is a step). A touchdown of the swing foot counts only after it has been off the
-  ground for ``min_swing_s`` (30 ms), so that the old stance foot scuffing the ground as it lifts
-  is not a step back;
+  ground for ``min_swing_s`` (0.1 s, the minimum of :mod:`..hybrid.steps`), so that the old
+  stance foot scuffing the ground as it lifts is not a step back;
 * per-foot mode: ``flight`` without contact, ``slip`` when the foot's horizontal speed exceeds
   ``slip_speed_mps`` (5 mm/s, above the solver's creep), otherwise ``stick``; the domain is the
   stance foot's mode, or ``double`` when both feet are in contact;
@@ -93,6 +93,7 @@ from slippery_biped_env.envs.hybrid_backend import HybridBackend
 from slippery_biped_env.hybrid import FrictionField
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.sampling import SampleClock
+from slippery_biped_env.hybrid.steps import MIN_STEP_DURATION_S
 
 __all__ = ["MujocoBackend", "SolverSettings"]
 
@@ -107,8 +108,10 @@ class SolverSettings:
     foot_solimp = (0.95, 0.99, 0.001, 0.5, 2.0)
     #: m/s: above this horizontal speed a foot in contact slides, below it sticks (creep).
     slip_speed_mps = 5e-3
-    #: s a swing foot must have been in the air before its touchdown is a step.
-    min_swing_s = 0.1
+    #: s a swing foot must have been in the air before its touchdown is a step: the shortest time
+    #: between steps of :mod:`..hybrid.steps`, timed in the air because soft contact has no
+    #: impact event to time it from.
+    min_swing_s = MIN_STEP_DURATION_S
     #: m: a foot within this distance of the floor is in contact (see "hovering" above).
     contact_distance_m = 1e-3
 

@@ -21,7 +21,7 @@ from slippery_biped_env.control import (
     OutputPD,
 )
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.envs import arguments
+from slippery_biped_env.envs import DEFAULT_CONTROL_PERIOD_S, arguments
 from slippery_biped_env.envs.backend import BACKENDS, PhysicsBackend, make_backend
 from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer, require_display
@@ -329,7 +329,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         reference_controller: str = "pd",
         pd_gains: tuple[float, float] = DEFAULT_PD_GAINS,
         io_epsilon: float | None = None,
-        control_period: float = 0.01,
+        control_period: float = DEFAULT_CONTROL_PERIOD_S,
         reset_noise_scale: float = 0.005,
         min_hip_height: float = WalkingTask.min_hip_height_m,
         max_torso_pitch: float = WalkingTask.max_pitch_rad,

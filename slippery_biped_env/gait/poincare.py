@@ -25,6 +25,7 @@ from scipy.optimize import brentq
 from slippery_biped_env.control import DEFAULT_PD_GAINS
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import HybridSimulator
+from slippery_biped_env.hybrid.integrator import ANALYSIS_TOLERANCE
 from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import is_step
 
@@ -360,7 +361,7 @@ def analyse_gait(
     record: dict[str, object] = {"mu": mu, "pd_gains": list(pd_gains)}
     for name, controller in controllers.items():
         simulator = HybridSimulator(
-            biped, controller, friction=mu, tolerance=1e-11, sample_clock=sample_clock
+            biped, controller, friction=mu, tolerance=ANALYSIS_TOLERANCE, sample_clock=sample_clock
         )
         try:
             result = PoincareMap(simulator).analyse(*gait.pre_impact)

@@ -34,7 +34,7 @@ from slippery_biped_env.gait.poincare import PoincareMap
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
 from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import is_step
-from slippery_biped_env.metrics import mcot_plus
+from slippery_biped_env.metrics import CONVERGED_STEPS, mcot_plus
 
 __all__ = ["PAPER", "Reproduction", "StepRecord", "Walk", "reproduce", "walk"]
 
@@ -95,10 +95,10 @@ class Walk:
         progress = sum(s.progress for s in self.steps)
         return self.walked >= steps and progress >= 0.5 * step_length_m * self.walked
 
-    def steady(self, window: int = 10) -> list[StepRecord]:
+    def steady(self, window: int = CONVERGED_STEPS) -> list[StepRecord]:
         return self.steps[-window:]
 
-    def mcot_plus(self, mass_kg: float, gravity: float, window: int = 10) -> float:
+    def mcot_plus(self, mass_kg: float, gravity: float, window: int = CONVERGED_STEPS) -> float:
         """Positive motor work over weight times distance, on the last ``window`` steps."""
         steps = self.steady(window)
         work, distance = sum(s.positive_work for s in steps), sum(s.progress for s in steps)

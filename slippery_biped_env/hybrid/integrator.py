@@ -38,7 +38,21 @@ from slippery_biped_env.hybrid.domains import Domain
 from slippery_biped_env.hybrid.guards import ENTRY_STRICT, GUARDS, Guard, GuardSlot
 from slippery_biped_env.metrics import positive_power
 
-__all__ = ["ACCOUNTS", "DomainFunctions", "build_domain_functions"]
+__all__ = [
+    "ACCOUNTS",
+    "ANALYSIS_TOLERANCE",
+    "DEFAULT_TOLERANCE",
+    "DomainFunctions",
+    "build_domain_functions",
+]
+
+#: The local error allowed per step by default, relative to ``1 + |x_i|``: the simulator's, with
+#: which its physics is tested (event times to 1e-9 s, energy balanced to round-off). The env
+#: trades a looser one for speed (``envs.hybrid_backend.TOLERANCE``); a Poincare analysis, whose
+#: multipliers are finite differences of whole steps, takes a tighter one.
+DEFAULT_TOLERANCE = 1e-9
+#: The tolerance of a stability analysis (:func:`..gait.poincare.analyse_gait`).
+ANALYSIS_TOLERANCE = 1e-11
 
 #: Running integrals appended to (q, qd), in this order (J, J, J, m, N^2 m^2 s).
 ACCOUNTS = ("motor_work", "positive_work", "friction_work", "slip_distance", "torque_squared")

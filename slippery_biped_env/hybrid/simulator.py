@@ -28,7 +28,7 @@ from slippery_biped_env.hybrid.controller import Controller, PassiveController
 from slippery_biped_env.hybrid.domains import Domain, FootModes
 from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.events import AdvanceResult, Event, Fault
-from slippery_biped_env.hybrid.integrator import ACCOUNTS
+from slippery_biped_env.hybrid.integrator import ACCOUNTS, DEFAULT_TOLERANCE
 from slippery_biped_env.hybrid.motion import Motion
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
 from slippery_biped_env.hybrid.sampling import SampleClock
@@ -97,7 +97,7 @@ class HybridSimulator:
         friction: float | FrictionField = 1.0,
         max_substep: float = 1e-3,
         substeps_per_call: int = 10,
-        tolerance: float = 1e-9,
+        tolerance: float = DEFAULT_TOLERANCE,
         min_substep: float = 1e-9,
         simulate_flight: bool = True,
         zeno_window: float = 1e-3,
