@@ -12,7 +12,7 @@ tb/ (TensorBoard: SB3's losses plus fall rate, MCOT+, speed, slip per step and t
 reasons), checkpoints/step_<N>/ (every --checkpoint-every steps and on SIGINT/SIGTERM, which
 end the run after the current rollout) and, when training completes, policy/: the policy as
 safetensors + JSON with its card and learning curves, loadable without unpickling by
-agents.checkpoints.load_policy. With --export-shipped it is also written to
+agents.exported.load_policy. With --export-shipped it is also written to
 agents/shipped/<agent>/. Every agent's defaults live in agents.builders.AGENTS.
 
 With --seeds, each seed is a training of its own in <run-dir>/seed<N>, run as parallel tasks by
@@ -44,9 +44,9 @@ import slippery_biped_env
 from agents.builders import AGENTS, agent_name, build_model, hyperparameters, steps_per_rollout
 from agents.callbacks import WalkingMetricsCallback
 from agents.cards import write_card
-from agents.checkpoints import SHIPPED_DIR, export_policy
 from agents.curves import export_learning_curves
 from agents.envs import FrictionBands, make_vec_env
+from agents.exported import SHIPPED_DIR, export_policy
 from agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
 from agents.warm_start import clone_into, expert_rollouts
 from slippery_biped_env.envs import LATEST_ENV_ID

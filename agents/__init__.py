@@ -9,7 +9,7 @@ Every agent has SB3's ``predict(obs, state=None, episode_start=None, determinist
 from another reference controller, :mod:`agents.curves` draws a run's learning curves.
 """
 
-from agents.checkpoints import ShippedAgent, shipped_agents
+from agents.exported import ShippedAgent, shipped_agents
 from agents.reference import ReferencePolicy
 
 __all__ = ["ReferencePolicy", "ShippedAgent", "shipped_agents"]

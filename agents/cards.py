@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from agents.checkpoints import CARD_FILE, CONFIG_FILE
+from agents.exported import CARD_FILE, CONFIG_FILE
 
 __all__ = ["card_text", "write_card"]
 
@@ -23,7 +23,7 @@ _PENDING = "Not measured yet: see the evaluation harness (`eval.py`) for the pro
 def card_text(
     config: Mapping[str, Any], evaluation: str | None = None, weaknesses: str | None = None
 ) -> str:
-    """The markdown card of the policy configured by ``config`` (:mod:`agents.checkpoints`)."""
+    """The markdown card of the policy configured by ``config`` (:mod:`agents.exported`)."""
     training = config.get("training", {})
     env_kwargs = json.dumps(config["env_kwargs"], sort_keys=True)
     wall_time_s = training.get("wall_time_s")

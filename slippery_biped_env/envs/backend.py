@@ -7,7 +7,7 @@ small value types, and the env never sees which one ran:
 * :meth:`PhysicsBackend.start_at_touchdown`: begin an episode at the instant the swing foot lands;
 * :meth:`PhysicsBackend.advance`: one control period with a held (residual) input;
 * :meth:`PhysicsBackend.snapshot`: what the env reports about the current state;
-* a :class:`StepReport` from both of the latter: events, steps, work terms and the termination.
+* a :class:`PeriodReport` from both of the latter: events, steps, work terms and the termination.
 
 Events stay backend-specific: the report carries them as ``{"time", "edge"}`` records whose edge
 names are the backend's own (the hybrid simulator's graph edges, MuJoCo's contact changes).
@@ -18,6 +18,7 @@ a user of the exact one.
 from __future__ import annotations
 
 import importlib
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -26,7 +27,7 @@ import numpy as np
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid.terrain import FrictionField
 
-__all__ = ["BACKENDS", "PhysicsBackend", "Snapshot", "StepReport", "make_backend"]
+__all__ = ["BACKENDS", "PeriodReport", "PhysicsBackend", "Snapshot", "make_backend"]
 
 #: Backend name -> ``module:class``; each class is built as ``cls(biped, controller, **options)``.
 BACKENDS = {
@@ -55,8 +56,9 @@ class Snapshot:
 
 
 @dataclass
-class StepReport:
-    """What happened over one :meth:`~PhysicsBackend.advance` (or at the start)."""
+class PeriodReport:
+    """What happened over one control period, :meth:`~PhysicsBackend.advance` (or at the start).
+    Formerly ``StepReport``: "step" here means a walking step (:attr:`steps`) and nothing else."""
 
     events: list[dict[str, Any]] = field(default_factory=list)  # {"time": s, "edge": name}
     steps: int = 0  # touchdowns that made the other foot the stance foot
@@ -95,7 +97,7 @@ class PhysicsBackend(Protocol):
 
     def start_at_touchdown(
         self, q: np.ndarray, qd_minus: np.ndarray, stance_leg: str
-    ) -> StepReport:
+    ) -> PeriodReport:
         """Begin at the landing of the swing foot of ``stance_leg``'s step (pre-impact state).
 
         Raises ``ValueError`` if (q, qd_minus) is no touchdown; a start without a consistent
@@ -103,7 +105,7 @@ class PhysicsBackend(Protocol):
         """
         ...
 
-    def advance(self, duration_s: float, held_input: np.ndarray) -> StepReport: ...
+    def advance(self, duration_s: float, held_input: np.ndarray) -> PeriodReport: ...
 
     def snapshot(self) -> Snapshot: ...
 
@@ -126,3 +128,11 @@ def make_backend(
         raise ValueError(f"physics must be {' or '.join(map(repr, BACKENDS))}, not {name!r}")
     module, cls = BACKENDS[name].split(":")
     return getattr(importlib.import_module(module), cls)(biped, controller, **options)
+
+
+def __getattr__(name: str) -> Any:
+    """Deprecated names, kept working with a warning."""
+    if name == "StepReport":
+        warnings.warn("StepReport is now PeriodReport", DeprecationWarning, stacklevel=2)
+        return PeriodReport
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

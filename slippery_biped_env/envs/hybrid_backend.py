@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.envs.backend import PhysicsBackend, Snapshot, StepReport
+from slippery_biped_env.envs.backend import PeriodReport, PhysicsBackend, Snapshot
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.events import AdvanceResult, Event
@@ -80,7 +80,7 @@ class HybridBackend:
 
     def start_at_touchdown(
         self, q: np.ndarray, qd_minus: np.ndarray, stance_leg: str
-    ) -> StepReport:
+    ) -> PeriodReport:
         sim = self.simulator
         events = sim.reset_at_touchdown(q, qd_minus, stance_leg)
         self._steps.reset(sim.time)
@@ -90,7 +90,7 @@ class HybridBackend:
             report.termination, report.termination_detail = sim.fault.reason, str(sim.fault)
         return report
 
-    def advance(self, duration_s: float, held_input: np.ndarray) -> StepReport:
+    def advance(self, duration_s: float, held_input: np.ndarray) -> PeriodReport:
         result: AdvanceResult = self.simulator.advance(duration_s, held_input=held_input)
         report = self._report(result.events)
         report.motor_work, report.positive_work = result.motor_work, result.positive_work
@@ -109,7 +109,7 @@ class HybridBackend:
         self.simulator.set_state(state["simulator"])
         self._steps.last_step_time = state["last_step"]
 
-    def _report(self, events: list[Event]) -> StepReport:
+    def _report(self, events: list[Event]) -> PeriodReport:
         legs = self.biped.leg_names
         impacts = []
         for event in events:
@@ -120,7 +120,7 @@ class HybridBackend:
                     for leg, mode in zip(order, event.modes_after, strict=True)
                 }
                 impacts.append((event.q_after, event.qd_before, event.qd_after, grounded))
-        return StepReport(
+        return PeriodReport(
             events=[{"time": event.time, "edge": event.edge} for event in events],
             steps=len(self._steps.steps_in(events)),  # hybrid.steps: what a step is
             impacts=impacts,

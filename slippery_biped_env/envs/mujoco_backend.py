@@ -88,7 +88,7 @@ import numpy as np
 
 from slippery_biped_env.control.reference import ReferenceTorque
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.envs.backend import PhysicsBackend, Snapshot, StepReport
+from slippery_biped_env.envs.backend import PeriodReport, PhysicsBackend, Snapshot
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
 from slippery_biped_env.hybrid import FrictionField
 from slippery_biped_env.hybrid.controller import Controller
@@ -229,13 +229,13 @@ class MujocoBackend:
 
     def start_at_touchdown(
         self, q: np.ndarray, qd_minus: np.ndarray, stance_leg: str
-    ) -> StepReport:
+    ) -> PeriodReport:
         report = self._starter.start_at_touchdown(q, qd_minus, stance_leg)
         starter = self._starter
         self._begin(starter.q, starter.qd, starter.stance_leg)
         return report
 
-    def advance(self, duration_s: float, held_input: np.ndarray) -> StepReport:
+    def advance(self, duration_s: float, held_input: np.ndarray) -> PeriodReport:
         if not (math.isfinite(duration_s) and duration_s >= 0):
             raise ValueError(f"duration must be a non-negative number of seconds, not {duration_s}")
         held = np.asarray(held_input, dtype=float)
@@ -247,7 +247,7 @@ class MujocoBackend:
             # clock runs on across control periods, as in the hybrid simulator.
             limits = self._limits
             self.data.ctrl[:] = np.clip(self._reference_raw + held, limits[:, 0], limits[:, 1])
-        report = StepReport(impact_loss=math.nan)
+        report = PeriodReport(impact_loss=math.nan)
         before = dict(self._totals)
         for _ in range(max(1, round(duration_s * self._substeps_per_s))):
             if not self._substep(held, report):
@@ -363,7 +363,7 @@ class MujocoBackend:
             return np.zeros(len(self._limits))
         return self._reference_motor[self._orders[self._torque_stance]]
 
-    def _substep(self, held: np.ndarray, report: StepReport) -> bool:
+    def _substep(self, held: np.ndarray, report: PeriodReport) -> bool:
         """One ``mj_step`` with the controller at its start (at a sample, if sampled); False on a
         non-finite state. ``held`` is in stance order when continuous, per motor when sampled.
 
@@ -431,7 +431,7 @@ class MujocoBackend:
             self._forces = np.zeros((2, 2))
         return True
 
-    def _read_contacts(self, report: StepReport | None) -> list[float]:
+    def _read_contacts(self, report: PeriodReport | None) -> list[float]:
         """Contact flags, modes and the stance foot from the current collisions; returns each
         foot's horizontal velocity (m/s)."""
         model, data = self.model, self.data
@@ -470,7 +470,7 @@ class MujocoBackend:
                 self._modes[foot] = mode
         return speed
 
-    def _contact_edges(self, contact: list[bool], time: float, report: StepReport | None) -> None:
+    def _contact_edges(self, contact: list[bool], time: float, report: PeriodReport | None) -> None:
         """Touchdowns (a step, once the swing foot has been up ``min_swing_s``), other contacts
         and liftoffs, as the contact flags change to ``contact``."""
         legs = self.biped.leg_names

@@ -28,7 +28,7 @@ from slippery_biped_env.envs.rendering import BipedRenderer, require_display
 from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
 from slippery_biped_env.gait import PoincareMap, load_gait
 from slippery_biped_env.gait.adaptive import AdaptiveGaits, is_adaptive
-from slippery_biped_env.gait.poincare import NoConsistentStart, StepFailed
+from slippery_biped_env.gait.poincare import NoConsistentStart, ReturnMapFailed
 from slippery_biped_env.hybrid import FrictionField, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.sampling import SampleClock
@@ -516,7 +516,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             try:
                 q, qd, stance = self._start_state()
                 start = backend.start_at_touchdown(q, qd, stance)
-            except (StepFailed, ValueError) as error:  # this draw of the noise is no touchdown
+            except (ReturnMapFailed, ValueError) as error:  # this draw of the noise is no touchdown
                 problem = str(error)
                 continue
             if start.termination is None:

@@ -16,8 +16,10 @@ orbit is exponentially stable when all lie inside the unit circle.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -29,18 +31,26 @@ from slippery_biped_env.hybrid.integrator import ANALYSIS_TOLERANCE
 from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import is_step
 
-__all__ = ["NoConsistentStart", "PoincareMap", "StabilityResult", "StepFailed", "analyse_gait"]
+__all__ = [
+    "NoConsistentStart",
+    "PoincareMap",
+    "ReturnMapFailed",
+    "StabilityResult",
+    "analyse_gait",
+]
 
 #: Stance-order angles that chart the section (phi, q_sk, q_sh, q_nsk); q_nsh is solved for.
 _FREE_ANGLES = [2, 3, 4, 6]
 _SOLVED_ANGLE = 5
 
 
-class StepFailed(RuntimeError):
-    """The closed loop did not reach the next touchdown cleanly (a fault or a timeout)."""
+class ReturnMapFailed(RuntimeError):
+    """One iteration of the Poincare (return) map failed: the closed loop did not reach the next
+    touchdown cleanly (a fault or a timeout). Formerly ``StepFailed``, a name that also meant a
+    walking step and an env step."""
 
 
-class NoConsistentStart(StepFailed):
+class NoConsistentStart(ReturnMapFailed):
     """No start consistent with the ground: a chart point that no pre-impact state has (the
     swing foot cannot touch the ground), or an env reset whose draws of the start noise all
     failed (the message names the seed and mu)."""
@@ -157,9 +167,9 @@ class PoincareMap:
         try:
             sim.reset_at_touchdown(q, qd, self.labelling.stance_leg)
         except ValueError as error:  # the chart point is not a touchdown state
-            raise StepFailed(f"the chart point is no touchdown state: {error}") from None
+            raise ReturnMapFailed(f"the chart point is no touchdown state: {error}") from None
         if sim.fault is not None:
-            raise StepFailed(str(sim.fault))
+            raise ReturnMapFailed(str(sim.fault))
         start_x = float(sim.foot_position(sim.stance_leg)[0])
         start_time = sim.time
         edges = [e.edge for e in sim.events]
@@ -167,7 +177,7 @@ class PoincareMap:
         while sim.time < self.max_step_s:
             result = sim.advance(0.002 if sample_forces else 0.01)
             if result.fault is not None:
-                raise StepFailed(str(result.fault))
+                raise ReturnMapFailed(str(result.fault))
             ended = any(event.is_impact for event in result.events)  # samples after it: next step
             if sample_forces and not ended and sim.domain.kind != "flight":
                 force_x, force_z = sim.observe().contact_force
@@ -187,7 +197,7 @@ class PoincareMap:
                         "pre_impact": (event.q_before, event.qd_before),
                     }
                     return self.chart(event.q_before, event.qd_before, event.stance_before), info
-        raise StepFailed(f"no touchdown within {self.max_step_s} s")
+        raise ReturnMapFailed(f"no touchdown within {self.max_step_s} s")
 
     def jacobian(self, point: np.ndarray, step: float = 1e-6) -> np.ndarray:
         """dP/dpoint by central differences."""
@@ -222,7 +232,7 @@ class PoincareMap:
         self.search_near(q)
         try:
             point, jacobian, iteration = self._newton(start, tolerance, max_iterations)
-        except StepFailed as first:
+        except ReturnMapFailed as first:
             self.search_near(q)
             point = self._settle(start, settling_steps, first)
             point, jacobian, iteration = self._newton(
@@ -259,7 +269,7 @@ class PoincareMap:
                 return point, jacobian, iteration
             update = np.linalg.solve(jacobian - np.eye(point.size), residual)
             point = self._newton_step(point, update) if backtrack else point - update
-        raise StepFailed(f"Newton's method did not converge in {max_iterations} iterations")
+        raise ReturnMapFailed(f"Newton's method did not converge in {max_iterations} iterations")
 
     def _newton_step(self, point: np.ndarray, update: np.ndarray, halvings: int = 6) -> np.ndarray:
         """``point - update``, the update halved until the map is defined at the result."""
@@ -267,23 +277,23 @@ class PoincareMap:
             candidate = point - update
             try:
                 self.step(candidate)
-            except StepFailed:
+            except ReturnMapFailed:
                 update = 0.5 * update
                 continue
             return candidate
-        raise StepFailed(
+        raise ReturnMapFailed(
             f"Newton's method for the fixed point leaves the states from which a step can start "
             f"(the swing foot touching down): even 1/{2**halvings} of its step does"
         )
 
-    def _settle(self, point: np.ndarray, steps: int, cause: StepFailed) -> np.ndarray:
+    def _settle(self, point: np.ndarray, steps: int, cause: ReturnMapFailed) -> np.ndarray:
         """The chart point after up to ``steps`` walking steps from ``point`` (fewer once the
         residual is below 1e-6), for Newton's method to restart from."""
         for _ in range(steps):
             try:
                 image, _ = self.step(point)
-            except StepFailed as error:
-                raise StepFailed(
+            except ReturnMapFailed as error:
+                raise ReturnMapFailed(
                     f"no fixed point near the gait's orbit: Newton's method from it failed "
                     f"({cause}), and walking on from it failed too ({error})"
                 ) from None
@@ -365,10 +375,18 @@ def analyse_gait(
         )
         try:
             result = PoincareMap(simulator).analyse(*gait.pre_impact)
-        except (StepFailed, np.linalg.LinAlgError) as error:
+        except (ReturnMapFailed, np.linalg.LinAlgError) as error:
             record[name] = {"converged": False, "error": str(error)}
         else:
             record[name] = {"converged": True, **result.as_dict()}
     forces = np.concatenate([phase.force for phase in gait.orbit])
     record["orbit_peak_cone_usage"] = float(np.max(np.abs(forces[:, 0]) / forces[:, 1]))
     return record
+
+
+def __getattr__(name: str) -> Any:
+    """Deprecated names, kept working with a warning."""
+    if name == "StepFailed":
+        warnings.warn("StepFailed is now ReturnMapFailed", DeprecationWarning, stacklevel=2)
+        return ReturnMapFailed
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -34,7 +34,7 @@ from slippery_biped_env.gait.poincare import PoincareMap
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
 from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import is_step
-from slippery_biped_env.metrics import CONVERGED_STEPS, mcot_plus
+from slippery_biped_env.metrics import CONVERGED_STEPS, WALKING_SPEED_FRACTION, mcot_plus
 
 __all__ = ["PAPER", "Reproduction", "StepRecord", "Walk", "reproduce", "walk"]
 
@@ -87,13 +87,16 @@ class Walk:
     fault: str | None = None
 
     @property
-    def walked(self) -> int:
+    def steps_taken(self) -> int:
+        """Walking steps taken (:mod:`..hybrid.steps`)."""
         return len(self.steps)
 
     def walks_forward(self, step_length_m: float, steps: int) -> bool:
-        """Took ``steps`` steps and advanced at least half a nominal step length per step."""
+        """Took ``steps`` steps and advanced at least half a nominal step length per step (at the
+        gait's step period, half its speed: :func:`..metrics.walks`' fraction)."""
         progress = sum(s.progress for s in self.steps)
-        return self.walked >= steps and progress >= 0.5 * step_length_m * self.walked
+        taken = self.steps_taken
+        return taken >= steps and progress >= WALKING_SPEED_FRACTION * step_length_m * taken
 
     def steady(self, window: int = CONVERGED_STEPS) -> list[StepRecord]:
         return self.steps[-window:]
@@ -129,7 +132,7 @@ def walk(sim: HybridSimulator, gait: Gait, mu: float, steps: int, controller: st
     last_time, last_totals = 0.0, sim.totals
     last_foot = float(sim.foot_position(sim.stance_leg)[0])
     edges: list[str] = [e.edge for e in sim.events]
-    while result.walked < steps:
+    while result.steps_taken < steps:
         outcome = sim.advance(0.01)
         if outcome.fault is not None:
             result.fell, result.reason = True, outcome.fault.reason
@@ -339,7 +342,7 @@ def _experiments(
         "20-30",
         f"{converged} (step-to-step change below 1e-3)"
         if converged
-        else f"not within {on_dry.walked}",
+        else f"not within {on_dry.steps_taken}",
         None,
     )
     slip = float(np.mean([s.slip_distance for s in on_ice.steady()]))
@@ -400,9 +403,9 @@ def _experiments(
 
 def _ending(trial: Walk) -> str:
     if not trial.fell:
-        return f"walked {trial.walked} steps, {sum(s.progress for s in trial.steps):.2f} m"
+        return f"walked {trial.steps_taken} steps, {sum(s.progress for s in trial.steps):.2f} m"
     kind = "physics fault" if trial.fault else "fall"
-    return f"stopped after {trial.walked} steps ({kind}: {trial.reason})"
+    return f"stopped after {trial.steps_taken} steps ({kind}: {trial.reason})"
 
 
 def _ranges(walking: list[float], sweep: tuple[float, ...]) -> str:

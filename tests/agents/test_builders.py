@@ -9,7 +9,7 @@ import torch
 
 from agents import ReferencePolicy
 from agents.builders import AGENTS, agent_name, hyperparameters, steps_per_rollout
-from agents.checkpoints import SB3Agent
+from agents.exported import SB3Agent
 from slippery_biped_env.envs import LATEST_ENV_ID
 from tests.agents.helpers import tiny_model
 

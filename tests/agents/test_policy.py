@@ -9,7 +9,7 @@ import pytest
 
 import evaluation.policies
 from agents import ReferencePolicy, shipped_agents
-from agents.checkpoints import ExportedPolicy, SB3Agent
+from agents.exported import ExportedPolicy, SB3Agent
 from slippery_biped_env.policy import Policy
 from tests.agents.helpers import tiny_model
 

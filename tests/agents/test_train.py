@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 import train
-from agents.checkpoints import load_policy
 from agents.envs import make_vec_env
+from agents.exported import load_policy
 from agents.resume import RunCheckpoints
 
 REPO = Path(__file__).resolve().parents[2]

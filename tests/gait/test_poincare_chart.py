@@ -8,7 +8,7 @@ import pytest
 
 from slippery_biped_env.control import OutputPD
 from slippery_biped_env.gait import PoincareMap, load_gait
-from slippery_biped_env.gait.poincare import NoConsistentStart, StepFailed
+from slippery_biped_env.gait.poincare import NoConsistentStart, ReturnMapFailed
 from slippery_biped_env.hybrid import HybridSimulator
 
 
@@ -70,7 +70,7 @@ class _ToyMap(PoincareMap):
 
     def step(self, point, *, sample_forces=False):
         if np.max(np.abs(point)) >= 1.0:
-            raise StepFailed("the chart point is no touchdown state")
+            raise ReturnMapFailed("the chart point is no touchdown state")
         return 0.5 * point + point**2, {}
 
     def jacobian(self, point, step=1e-6):
@@ -79,7 +79,7 @@ class _ToyMap(PoincareMap):
 
 def test_newton_steps_are_halved_while_they_leave_the_touchdown_states():
     toy = _ToyMap()
-    with pytest.raises(StepFailed):
+    with pytest.raises(ReturnMapFailed):
         toy._newton(np.array([0.24]), 1e-12, 12)
     point, jacobian, _ = toy._newton(np.array([0.24]), 1e-12, 12, backtrack=True)
     assert abs(point[0]) < 1e-12 and jacobian[0, 0] == pytest.approx(0.5)
@@ -87,6 +87,6 @@ def test_newton_steps_are_halved_while_they_leave_the_touchdown_states():
 
 def test_settling_walks_the_map_towards_its_orbit_and_says_why_it_cannot():
     toy = _ToyMap()
-    assert abs(toy._settle(np.array([0.3]), 40, StepFailed("newton"))[0]) < 1e-5
-    with pytest.raises(StepFailed, match="walking on from it failed too"):
-        toy._settle(np.array([1.5]), 40, StepFailed("newton"))
+    assert abs(toy._settle(np.array([0.3]), 40, ReturnMapFailed("newton"))[0]) < 1e-5
+    with pytest.raises(ReturnMapFailed, match="walking on from it failed too"):
+        toy._settle(np.array([1.5]), 40, ReturnMapFailed("newton"))

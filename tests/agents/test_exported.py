@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from agents import ShippedAgent, shipped_agents
-from agents.checkpoints import (
+from agents.exported import (
     CONFIG_FILE,
     WEIGHTS_FILE,
     SB3Agent,
