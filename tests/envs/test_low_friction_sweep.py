@@ -12,6 +12,10 @@ from slippery_biped_env.envs import ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.hybrid import FAULT_REASONS
 
+#: v0 on purpose: the continuous-time reference on ice, whose double-support faults this guards;
+#: the newer versions have their own tests.
+pytestmark = pytest.mark.filterwarnings("ignore:.*SlipperyBiped-v0 is out of date")
+
 #: mu_P = W_zz / |W_zx| >= 0.39 at every state these episodes visit (W = J D^-1 J^T of either
 #: foot), so a Painleve paradox is impossible at mu <= 0.2.
 FRICTIONS = (0.03, 0.05, 0.08, 0.1, 0.15, 0.2)

@@ -18,6 +18,10 @@ from slippery_biped_env.envs.task import FALL_REASONS, REWARD_KEYS
 from slippery_biped_env.gait import load_gait
 from slippery_biped_env.hybrid import FAULT_REASONS
 
+#: v0 on purpose: the sim-to-sim comparison and the contract of both backends, on the version the
+#: table was measured with; the newer versions have their own tests.
+pytestmark = pytest.mark.filterwarnings("ignore:.*SlipperyBiped-v0 is out of date")
+
 PHYSICS = sorted(BACKENDS)
 
 

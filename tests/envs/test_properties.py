@@ -1,4 +1,4 @@
-"""Property-based checks of SlipperyBiped-v0 over keyword arguments, actions and seeds.
+"""Property-based checks of the newest SlipperyBiped over keyword arguments, actions and seeds.
 
 * Every construction either succeeds or raises ``ValueError``/``TypeError`` naming the argument.
 * Every episode terminates with a documented reason or is truncated by the time limit.
@@ -27,9 +27,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import slippery_biped_env  # noqa: F401  (registers the env)
-from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.slippery_biped import SlipperyBipedEnv
-from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.envs.task import FALL_REASONS, REWARD_KEYS
 from slippery_biped_env.gait import shipped_gaits
 from slippery_biped_env.hybrid import FAULT_REASONS
 
@@ -172,7 +172,7 @@ def _env(kwargs: dict) -> gym.Env:
     key = tuple(sorted(kwargs.items()))
     if key not in _envs:
         _envs[key] = gym.make(
-            ENV_ID, friction=(0.01, 2.0), max_episode_steps=EPISODE_STEPS, **kwargs
+            LATEST_ENV_ID, friction=(0.01, 2.0), max_episode_steps=EPISODE_STEPS, **kwargs
         )
     return _envs[key]
 
@@ -265,8 +265,7 @@ def test_every_episode_ends_by_a_named_reason_or_the_time_limit(kwargs, seed, st
             )
         assert env.observation_space.contains(observation), (step, observation)
         assert math.isfinite(reward), (step, reward)
-        terms = info["reward_progress"] + info["reward_survival"] + info["reward_energy"]
-        assert reward == terms
+        assert reward == sum(info[key] for key in REWARD_KEYS)  # (summed as the env sums them)
         for where, number in _finite_leaves(info):
             if where == "info['mcot_plus']" and math.isnan(number):  # no progress: undefined
                 assert info["x_position"] <= start_x

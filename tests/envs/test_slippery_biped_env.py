@@ -14,6 +14,10 @@ from slippery_biped_env.envs.slippery_biped import INFO_KEYS
 from slippery_biped_env.envs.task import FALL_REASONS, REWARD_KEYS
 from slippery_biped_env.hybrid import FAULT_REASONS
 
+#: v0 on purpose: the contract of the first version, which every later one keeps; the newer
+#: versions have their own tests.
+pytestmark = pytest.mark.filterwarnings("ignore:.*SlipperyBiped-v0 is out of date")
+
 
 @pytest.fixture(scope="module")
 def env():
