@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.gait.gait import Gait
+from slippery_biped_env.gait.guess import nearest_gait
 from slippery_biped_env.gait.library import (
     FAMILIES,
     PAPER_SPEEDS_MPS,
@@ -45,8 +46,10 @@ from slippery_biped_env.gait.selection import most_stable, sampled_stability
 from slippery_biped_env.gait.solve import GaitOptimizationError, solve_gait
 
 
-def optimise(problem: GaitProblem, *, verbose: bool, analyse: bool) -> Gait:
-    gait = solve_gait(problem, verbose=verbose)
+def optimise(
+    problem: GaitProblem, *, verbose: bool, analyse: bool, warm_start: Gait | None = None
+) -> Gait:
+    gait = solve_gait(problem, verbose=verbose, warm_start=warm_start)
     if analyse:
         gait.analysis["stability"] = analyse_gait(gait)
     return gait
@@ -70,7 +73,8 @@ def summary(gait: Gait) -> str:
         f" in {gait.step_duration_s:.4f} s, design mu {gait.design_mu}",
         f"  cost int u^T u dt = {gait.cost:.4f}, MCOT+ of the orbit {gait.mcot_plus:.5f}",
         f"  solver: {solver.get('return_status')} in {solver.get('iterations')} iterations,"
-        f" {solver.get('solve_time_s')} s",
+        f" {solver.get('solve_time_s')} s"
+        + (f", warm from {solver['warm_start']}" if solver.get("warm_start") else ""),
     ]
     for key, label in (("stability", "continuous"), ("sampled_stability", "sampled")):
         stability = gait.analysis.get(key)
@@ -99,7 +103,7 @@ def summary(gait: Gait) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m slippery_biped_env.gait", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
-    one = commands.add_parser("optimize", help="solve one gait from a cold start")
+    one = commands.add_parser("optimize", help="solve one gait (cold, or warm from a gait)")
     one.add_argument("--family", choices=FAMILIES, default="sticky")
     one.add_argument("--speed", type=float, required=True, help="target average speed, m/s")
     one.add_argument("--mu", type=float, default=None, help="design friction coefficient")
@@ -107,6 +111,13 @@ def main(argv: list[str] | None = None) -> int:
         "--intervals", type=int, default=32, help="collocation intervals (slip phases get half)"
     )
     one.add_argument("--output", type=Path, default=None, help="gait file (default NAME.json)")
+    one.add_argument(
+        "--warm-start",
+        default=None,
+        metavar="GAIT",
+        help="start from a solved gait with the same phases (a name or file), or 'nearest': the "
+        "shipped gait of the family nearest in speed, then design mu (default: a cold start)",
+    )
     one.add_argument("--no-analysis", action="store_true", help="skip the stability analysis")
     one.add_argument("--quiet", action="store_true", help="do not print IPOPT's iterations")
     one.add_argument(
@@ -185,6 +196,8 @@ def main(argv: list[str] | None = None) -> int:
                 parser.error(f"--speed must be positive, not {args.speed}")
             if args.candidates < 1:
                 parser.error(f"--candidates must be at least 1, not {args.candidates}")
+            if args.candidates > 1 and args.warm_start is not None:
+                parser.error("--warm-start starts one solve: give it without --candidates")
             if args.candidates > 1:
                 if args.select_mu is None or not args.select_mu > 0:
                     parser.error("--candidates needs a positive --select-mu")
@@ -200,7 +213,17 @@ def main(argv: list[str] | None = None) -> int:
                     gait.analysis["stability"] = analyse_gait(gait)
             else:
                 problem = shipped_problem(args.family, args.speed, args.mu, args.intervals)
-                gait = optimise(problem, verbose=not args.quiet, analyse=not args.no_analysis)
+                warm = None
+                if args.warm_start == "nearest":
+                    warm = nearest_gait(problem, [load_gait(name) for name in shipped_gaits()])
+                elif args.warm_start is not None:
+                    warm = load_gait(args.warm_start)
+                gait = optimise(
+                    problem,
+                    verbose=not args.quiet,
+                    analyse=not args.no_analysis,
+                    warm_start=warm,
+                )
             path = gait.save(args.output or Path(f"{gait.name}.json"))
             print(summary(gait))
             print(f"saved {path}")

@@ -1,10 +1,17 @@
-"""A cold-start initial guess for the gait optimiser: no stored solution needed.
+"""Initial guesses for the gait optimiser: a cold start, or a warm start from a solved gait.
+
+:func:`initial_guess` needs no stored solution.
 
 Three postures are found by inverse kinematics: the start of the step (hip half a step behind the
 stance foot, swing foot a full step behind, both on the ground), mid-step (hip over the stance
 foot, swing foot lifted) and the end (the mirror of the start). They are joined by a quadratic in
 the phase, which gives velocities and accelerations; forces carry the weight, torques start at
 zero, and alpha is the least-squares Bezier fit of the actuated joints along the guess.
+
+:func:`guess_from_gait` starts from a solved gait with the same phases instead (the library's
+nearest, :func:`nearest_gait`): its orbit resampled onto the new mesh, phase by phase in
+normalised time, with its durations, Bezier coefficients and phase-variable range. Near the new
+optimum already, IPOPT then needs fewer iterations than from the cold start.
 """
 
 from __future__ import annotations
@@ -17,9 +24,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from slippery_biped_env.dynamics import BipedDynamics
+from slippery_biped_env.gait.gait import Gait
 from slippery_biped_env.gait.problem import GaitProblem
 
-__all__ = ["initial_guess", "posture"]
+__all__ = ["guess_from_gait", "initial_guess", "nearest_gait", "posture"]
 
 
 def posture(
@@ -145,3 +153,55 @@ def _leg_length(biped: BipedDynamics, leg: str) -> float:
     q = np.zeros(biped.n)
     foot = biped.evaluate(q, q).feet[leg].position
     return float(np.linalg.norm(foot - np.asarray(_hip_function(biped, leg)(q)).ravel()))
+
+
+def guess_from_gait(gait: Gait, problem: GaitProblem) -> dict[str, object]:
+    """Node values for every phase of ``problem`` from ``gait``'s orbit (a warm start).
+
+    The gait must have ``problem``'s phases (the same contact domains in the same order) and
+    robot; any mesh and speed will do. Accelerations are the time derivative of the orbit's
+    velocities (the orbit stores positions, velocities, torques and forces).
+    """
+    domains = tuple(phase.domain for phase in problem.phases)
+    if gait.domains != domains or gait.robot != problem.robot:
+        raise ValueError(
+            f"a warm start needs a gait of the same robot and phases: {gait.name} has "
+            f"{[d.value for d in gait.domains]} on {gait.robot}, the problem "
+            f"{[d.value for d in domains]} on {problem.robot}"
+        )
+    guess: dict[str, Any] = {"q": [], "qd": [], "qdd": [], "u": [], "force": [], "durations": []}
+    for phase, orbit in zip(problem.phases, gait.orbit, strict=True):
+        duration = float(orbit.time[-1] - orbit.time[0])
+        known = (orbit.time - orbit.time[0]) / duration  # normalised time of the stored nodes
+        wanted = np.linspace(0.0, 1.0, 2 * phase.intervals + 1)  # ... and of the new ones
+        qdd = np.gradient(orbit.qd, orbit.time, axis=0)
+        for name, values in (
+            ("q", orbit.q),
+            ("qd", orbit.qd),
+            ("qdd", qdd),
+            ("u", orbit.u),
+            ("force", orbit.force),
+        ):
+            columns = [np.interp(wanted, known, values[:, j]) for j in range(values.shape[1])]
+            guess[name].append(np.array(columns))
+        guess["durations"].append(duration)
+    guess.update(alpha=np.asarray(gait.alpha), p0=gait.p0, p1=gait.p1)
+    return guess
+
+
+def nearest_gait(problem: GaitProblem, candidates: list[Gait]) -> Gait:
+    """The candidate closest to ``problem``: same robot and phases, then nearest in speed, then
+    in design friction (on a log scale: 0.05 is as far from 0.1 as 0.1 from 0.2)."""
+    domains = tuple(phase.domain for phase in problem.phases)
+    usable = [g for g in candidates if g.domains == domains and g.robot == problem.robot]
+    if not usable:
+        raise ValueError(
+            f"no gait with the phases {[d.value for d in domains]} on {problem.robot} to start from"
+        )
+    return min(
+        usable,
+        key=lambda g: (
+            abs(g.speed_mps - problem.speed_mps),
+            abs(np.log(g.design_mu / problem.design_mu)),
+        ),
+    )

@@ -1,4 +1,5 @@
-"""Solve a :class:`GaitProblem` from a cold start and package the result as a :class:`Gait`."""
+"""Solve a :class:`GaitProblem`, cold or from a solved gait, and package the result as a
+:class:`Gait`."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.gait.gait import Gait, OrbitPhase
-from slippery_biped_env.gait.guess import initial_guess
+from slippery_biped_env.gait.guess import guess_from_gait, initial_guess
 from slippery_biped_env.gait.problem import GaitProblem
 from slippery_biped_env.gait.transcription import HermiteSimpson
 
@@ -26,12 +27,19 @@ def solve_gait(
     biped: BipedDynamics | None = None,
     verbose: bool = True,
     max_iterations: int = 1000,
+    warm_start: Gait | None = None,
 ) -> Gait:
-    """Transcribe, guess, solve with IPOPT and return the gait (no stability analysis yet)."""
+    """Transcribe, guess, solve with IPOPT and return the gait (no stability analysis yet).
+
+    The guess is the cold start of :func:`.guess.initial_guess`, or ``warm_start``'s orbit (a
+    solved gait with the same phases, :func:`.guess.guess_from_gait`); the solver record says
+    which (``solver["warm_start"]``: the gait's name, or None)."""
     started = time.perf_counter()
     nlp = HermiteSimpson(problem, biped)
-    nlp.set_initial(
-        initial_guess(
+    if warm_start is not None:
+        guess = guess_from_gait(warm_start, problem)
+    else:
+        guess = initial_guess(
             problem,
             nlp.biped,
             stance_leg=nlp.stance_leg,
@@ -40,7 +48,7 @@ def solve_gait(
             actuated_dofs=nlp.actuated_dofs,
             phase_position=nlp.phase_position,
         )
-    )
+    nlp.set_initial(guess)
     try:
         solution = nlp.solve(verbose=verbose, max_iterations=max_iterations)
     except RuntimeError as error:
@@ -90,6 +98,7 @@ def solve_gait(
             "hessian": "limited-memory (L-BFGS)",
             "transcription": "hermite-simpson",
             "intervals": [p.intervals for p in problem.phases],
+            "warm_start": None if warm_start is None else warm_start.name,
             "iterations": int(stats.get("iter_count", -1)),
             "return_status": str(stats.get("return_status", "")),
             "solve_time_s": round(time.perf_counter() - started, 3),

@@ -6,20 +6,20 @@ import numpy as np
 import pytest
 
 from slippery_biped_env.control import InputOutputLinearizing
-from slippery_biped_env.gait import GaitProblem, solve_gait
+from slippery_biped_env.gait import GaitProblem
 from slippery_biped_env.hybrid import HybridSimulator
 
 TOLERANCE = 1e-6  # on the collocation nodes, IPOPT's feasibility
 
 
 @pytest.fixture(scope="module")
-def problem() -> GaitProblem:
-    return GaitProblem.sticky(0.30, intervals=32)
+def problem(sticky_problem) -> GaitProblem:
+    return sticky_problem
 
 
 @pytest.fixture(scope="module")
-def gait(amber, problem):
-    return solve_gait(problem, biped=amber, verbose=False)
+def gait(cold_sticky_gait):
+    return cold_sticky_gait
 
 
 def test_converges_from_a_cold_start(gait, problem):
