@@ -25,6 +25,7 @@ the same --run-dir goes on with the seeds that did not finish.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import shlex
@@ -47,6 +48,7 @@ from agents.cards import write_card
 from agents.curves import export_learning_curves
 from agents.envs import FrictionBands, make_vec_env
 from agents.exported import SHIPPED_DIR, export_policy
+from agents.regulariser import BehaviourCloningLogger, BehaviourCloningTerm
 from agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
 from agents.warm_start import clone_into, expert_rollouts
 from slippery_biped_env.envs import LATEST_ENV_ID
@@ -54,6 +56,8 @@ from slippery_biped_env.envs import LATEST_ENV_ID
 #: First episode seed of the warm start's demonstrations (training episodes count from --seed,
 #: evaluation episodes from 1000: these overlap neither).
 DEMONSTRATION_SEED = 100_000
+#: ... and of the behaviour-cloning term's (--bc-weight), apart from the warm start's.
+REGULARISER_SEED = 200_000
 
 
 def _default(text: str) -> Any:
@@ -85,6 +89,17 @@ class Args:
     warm_start_steps: int = 20_000
     """env steps of expert demonstrations for --warm-start (apart from --total-timesteps, which
     counts the RL steps)"""
+    bc_weight: float = 0.0
+    """weight of a behaviour-cloning term that holds the --bc-expert's skill at low friction while
+    RL refines the rest: every actor update also minimises bc_weight x the mean squared error
+    between the policy's deterministic action and the expert's residual, on demonstrations drawn
+    once at --bc-friction (agents.regulariser; TensorBoard: regulariser/bc_mse); 0: off"""
+    bc_expert: Literal["io"] = "io"
+    """the demonstrator of --bc-weight: this reference controller acting through the env's own"""
+    bc_friction: tuple[float, float] = (0.05, 0.12)
+    """the friction range of --bc-weight's demonstrations (low high): the edge to keep"""
+    bc_demonstrations: int = 20_000
+    """env steps of --bc-weight's demonstrations (apart from --total-timesteps)"""
     total_timesteps: Annotated[int | None, _default("the agent's budget, 1M PPO, 300k SAC")] = None
     """env steps in all, resumed ones included"""
     n_envs: Annotated[int | None, _default("4 for PPO, 1 for SAC")] = None
@@ -143,6 +158,7 @@ def resolve(args: Args) -> dict[str, Any]:
         raise ValueError("--warm-start clones a residual: it needs --action-mode residual")
     if args.warm_start != "none" and args.warm_start_steps < 1:
         raise ValueError(f"--warm-start-steps must be at least 1, not {args.warm_start_steps}")
+    regulariser = _regulariser(args)
     resolved = hyperparameters(name, _json_object(args.hyperparameters, "--hyperparameters"))
     n_envs = recipe.n_envs if args.n_envs is None else args.n_envs
     if n_envs < 1:
@@ -178,6 +194,7 @@ def resolve(args: Args) -> dict[str, Any]:
         "warm_start": None
         if args.warm_start == "none"
         else {"expert": args.warm_start, "steps": args.warm_start_steps},
+        "regulariser": regulariser,
         "checkpoint_every": args.checkpoint_every,
         "device": args.device,
         "run_dir": str(args.run_dir or Path("runs") / f"{name}-seed{args.seed}-{stamp}"),
@@ -189,6 +206,28 @@ def resolve(args: Args) -> dict[str, Any]:
             "python": platform.python_version(),
         },
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()},
+    }
+
+
+def _regulariser(args: Args) -> dict[str, Any] | None:
+    """The behaviour-cloning term's settings (None without --bc-weight), checked."""
+    if not (math.isfinite(args.bc_weight) and args.bc_weight >= 0):
+        raise ValueError(f"--bc-weight must be a non-negative number, not {args.bc_weight}")
+    if args.bc_weight == 0:
+        return None
+    if args.action_mode != "residual":
+        raise ValueError("--bc-weight clones a residual: it needs --action-mode residual")
+    low, high = args.bc_friction
+    if not 0 < low <= high:
+        raise ValueError(f"--bc-friction needs 0 < low <= high, not {args.bc_friction}")
+    if args.bc_demonstrations < 1:
+        raise ValueError(f"--bc-demonstrations must be at least 1, not {args.bc_demonstrations}")
+    return {
+        "kind": "behaviour_cloning",
+        "weight": args.bc_weight,
+        "expert": args.bc_expert,
+        "friction": [low, high],
+        "steps": args.bc_demonstrations,
     }
 
 
@@ -270,6 +309,26 @@ def warm_start(model: Any, config: dict[str, Any], progress_bar: bool) -> float:
     mse = clone_into(model, demonstrations, seed=config["seed"])[-1]
     print(f"warm start: {steps:,} steps of the {expert} reference cloned, mse {mse:.2e}")
     return mse
+
+
+def regularise(model: Any, config: dict[str, Any], progress_bar: bool) -> BehaviourCloningTerm:
+    """Attach the behaviour-cloning term to ``model`` (:mod:`agents.regulariser`), on
+    demonstrations drawn at the configured friction (the same ones on every resume)."""
+    settings = config["regulariser"]
+    low, high = settings["friction"]
+    demonstrations = expert_rollouts(
+        config["env_id"],
+        {**config["env_kwargs"], "friction": [low, high]},
+        settings["expert"],
+        settings["steps"],
+        seed=REGULARISER_SEED + config["seed"],
+        progress_bar=progress_bar,
+    )
+    print(
+        f"behaviour cloning: weight {settings['weight']:g} on {settings['steps']:,} steps of the "
+        f"{settings['expert']} reference at mu {low:g}-{high:g}"
+    )
+    return BehaviourCloningTerm(model, demonstrations, settings["weight"], seed=config["seed"])
 
 
 def seed_runs(args: Args) -> list[Args]:
@@ -403,13 +462,16 @@ def main(args: Args) -> int:
         wall_time_s = wall_before_s + time.monotonic() - started
         return {"wall_time_s": wall_time_s, "commands": config["commands"]}
 
+    callbacks: list[Any] = [WalkingMetricsCallback()]
+    if config.get("regulariser"):
+        callbacks.append(BehaviourCloningLogger(regularise(model, config, args.progress_bar)))
     stop = GracefulStop().install()
     saver = CheckpointCallback(
         checkpoints, config["checkpoint_every"], stop, state, last_saved_steps=model.num_timesteps
     )
     model.learn(
         total_timesteps=total - model.num_timesteps,
-        callback=CallbackList([WalkingMetricsCallback(), saver]),
+        callback=CallbackList([*callbacks, saver]),
         reset_num_timesteps=checkpoint is None,
         tb_log_name="train",
         progress_bar=args.progress_bar,
@@ -434,6 +496,7 @@ def main(args: Args) -> int:
         "hyperparameters": config["hyperparameters"],
         "normalize_reward": config["normalize_reward"],
         "warm_start": config.get("warm_start"),
+        "regulariser": config.get("regulariser"),
         "versions": config["versions"],
         "machine": config["machine"],
     }

@@ -30,6 +30,8 @@ TAGS = (
     "walking/speed_mps",
     "walking/mcot_plus",
     "walking/slip_per_step_m",
+    "regulariser/bc_mse",  # (with train.py --bc-weight)
+    "regulariser/bc_weight",
 )
 _BY_MU = "walking_by_mu/"
 

@@ -39,7 +39,14 @@ from tqdm import tqdm
 
 from slippery_biped_env.control.reference import ReferenceTorque
 
-__all__ = ["EXPERTS", "ExpertResidual", "clone_into", "expert_rollouts"]
+__all__ = [
+    "EXPERTS",
+    "Demonstrations",
+    "ExpertResidual",
+    "actor_of",
+    "clone_into",
+    "expert_rollouts",
+]
 
 #: Reference controllers a residual agent can be kick-started from.
 EXPERTS = ("io", "pd")
@@ -137,7 +144,7 @@ def clone_into(
         normalizer.obs_rms.update(observations)
         observations = normalizer.normalize_obs(observations)
     policy = model.policy
-    parameters, predict = _actor(model)
+    parameters, predict = actor_of(model)
     optimizer = torch.optim.Adam(parameters, lr=learning_rate)
     inputs = torch.as_tensor(observations, dtype=torch.float32, device=policy.device)
     targets = torch.as_tensor(demonstrations.actions, dtype=torch.float32, device=policy.device)
@@ -159,7 +166,7 @@ def clone_into(
     return losses
 
 
-def _actor(model: BaseAlgorithm) -> tuple[list[torch.nn.Parameter], Any]:
+def actor_of(model: BaseAlgorithm) -> tuple[list[torch.nn.Parameter], Any]:
     """The actor's parameters and its deterministic action as a differentiable function."""
     if isinstance(model, SAC):
         actor = model.actor

@@ -282,3 +282,19 @@ def test_ctrl_c_stops_every_seed_with_a_checkpoint_and_resume_finishes_them(tmp_
     resumed = _train(run, "--seeds", "0,1", "--resume", *tiny)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert all(_steps(seed.latest()) == 8192 for seed in seeds)
+
+
+def test_a_run_with_the_behaviour_cloning_term_logs_it(tmp_path):
+    run = tmp_path / "run"
+    done = _train(
+        run,
+        "--total-timesteps", "512", *TINY["ppo"],
+        "--bc-weight", "0.5", "--bc-demonstrations", "64",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    config = json.loads((run / "config.json").read_text())
+    assert config["regulariser"]["weight"] == 0.5
+    curves = (run / "policy" / "learning_curves.csv").read_text()
+    assert "regulariser/bc_mse" in curves and "regulariser/bc_weight" in curves
+    training = load_policy(run / "policy").config["training"]
+    assert training["regulariser"] == config["regulariser"]
