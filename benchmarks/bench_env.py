@@ -7,7 +7,7 @@ slippery gait, friction drawn from [0.1, 1.0] per episode) with a zero residual 
 Walker2d-v5 with random actions. All run in this process, one after the other, on one core;
 episodes restart when they end. The ratio above 1 means the biped simulates faster than Walker2d.
 Targets: ``SlipperyBiped-v2`` on the exact backend at least 3x, on dry ground and at mu = 0.05;
-on MuJoCo at least 0.5x (its backend runs Python at every 0.5 ms ``mj_step``: contacts, modes,
+on MuJoCo at least 0.5x (its backend runs Python once per sample interval: contacts, modes,
 the sampled controller and the work integrals).
 
 A second line runs the env on ice (``friction=0.05``), where the reference ends up standing in
@@ -78,7 +78,7 @@ def compiled_floor(wall_budget_s: float = 2.0) -> float:
     for _ in range(5):  # (away from the touchdown, into single support)
         env.step(zero)
     sim = env.unwrapped._backend.simulator
-    chain = sim._chains._chains[(sim.stance_leg, sim.domain.kind)]
+    chain = sim._bindings.chains._chains[(sim.stance_leg, sim.domain.kind)]
     calls, start = 0, time.perf_counter()
     while time.perf_counter() - start < wall_budget_s:
         chain.evaluate()

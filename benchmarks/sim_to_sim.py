@@ -29,10 +29,12 @@ CONTROLLERS = ("pd", "io")
 PHYSICS = ("hybrid", "mujoco")
 
 
-def episode(physics: str, gait: str, mu: float, controller: str, seconds: float) -> dict:
+def episode(
+    physics: str, gait: str, mu: float, controller: str, seconds: float, env_id: str = ENV_ID
+) -> dict:
     """One zero-residual episode's outcome."""
     env = gym.make(
-        ENV_ID,
+        env_id,
         physics=physics,
         gait=gait,
         friction=mu,
@@ -80,6 +82,7 @@ def episode(physics: str, gait: str, mu: float, controller: str, seconds: float)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=15.0, help="simulated s per episode")
+    parser.add_argument("--env-id", default=ENV_ID, help=f"env version (default: {ENV_ID})")
     args = parser.parse_args()
     print(
         "| mu | gait | ctrl | steps H / M | slip/step mm H / M | end H / M | speed m/s H / M"
@@ -90,7 +93,9 @@ def main() -> None:
     for mu in FRICTIONS:
         for gait in GAITS:
             for controller in CONTROLLERS:
-                h, m = (episode(p, gait, mu, controller, args.seconds) for p in PHYSICS)
+                h, m = (
+                    episode(p, gait, mu, controller, args.seconds, args.env_id) for p in PHYSICS
+                )
                 print(
                     f"| {mu} | {gait} | {controller} | {h['steps']} / {m['steps']}"
                     f" | {h['slip_mm']:.1f} / {m['slip_mm']:.1f} | {h['reason']} / {m['reason']}"

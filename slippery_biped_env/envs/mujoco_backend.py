@@ -25,9 +25,9 @@ settings make MuJoCo's contact stiff and its friction sticky. The settings, and 
 * foot ``margin`` = ``gap`` = 1 mm: contacts within 1 mm are reported but exert no force, so a
   foot that hovers (below) a fraction of a millimetre above the floor still counts as in contact.
 
-Friction: before every ``mj_step`` each foot geom's sliding coefficient is set to the friction
-field's mu under that foot (patches included), so a foot crossing a patch boundary meets its mu
-within one step (0.5 ms).
+Friction: at the start of every block of steps (below) each foot geom's sliding coefficient is
+set to the friction field's mu under that foot (patches included), so a foot crossing a patch
+boundary meets its mu within one block (0.5 ms continuous, one sample period sampled).
 
 Control: the reference controller (PD or IO on the gait's virtual constraints) is computed from
 the *same* CasADi expression as inside the hybrid simulator
@@ -40,6 +40,14 @@ it is evaluated at the clock's samples only, every sample period from the start 
 step's touchdown as in the hybrid simulator, and ``data.ctrl`` holds each motor's torque, residual
 included, in between (a new action takes effect at once): the two backends then run the same
 sampled controller.
+
+Blocks: the backend's Python runs once per block of ``mj_step``s in which the input is held: a
+single step under continuous control, a whole sample interval under a sample clock (two steps at
+v2's 1 kHz, taken by one ``mj_step(nstep=...)``). The contacts, modes and touchdowns below are
+read at each block's start, where the controller samples, and the running totals take each
+block's power at its start over its length (the rectangle rule); continuous control, one step a
+block, is therefore what it always was, and a sampled controller's bookkeeping has the sample
+period's resolution (1 ms in v2, the rate its controller acts at) for twice the speed.
 
 Hovering: MuJoCo's convex contact model couples the normal and tangential velocities of a
 sliding contact (its friction cone is imposed on velocities, as in Anitescu's relaxation), so a
@@ -59,9 +67,9 @@ What the env reports:
   ``slip_speed_mps`` (5 mm/s, above the solver's creep), otherwise ``stick``; the domain is the
   stance foot's mode, or ``double`` when both feet are in contact;
 * contact forces: MuJoCo's contact force on each foot in world (x, z);
-* work: motor work and W+ from actuator power ``u qd`` at every step; friction work from
-  ``|lambda_x xd_foot|`` of the feet in contact; slip distance from ``|xd_foot|`` of the feet in
-  contact and sliding (creep below the threshold is not counted);
+* work: motor work and W+ from actuator power ``u qd`` at every block's start; friction work
+  from ``|lambda_x xd_foot|`` of the feet in contact; slip distance from ``|xd_foot|`` of the feet
+  in contact and sliding (creep below the threshold is not counted);
 * ``impact_loss``: NaN after the start. A soft contact has no impact instant: the energy a
   touchdown costs is dissipated over a few milliseconds by the contact's damping, mixed with
   friction work and motor work, and cannot be separated from them. The start itself is the exact
@@ -249,14 +257,17 @@ class MujocoBackend:
             self.data.ctrl[:] = np.clip(self._reference_raw + held, limits[:, 0], limits[:, 1])
         report = PeriodReport(impact_loss=math.nan)
         before = dict(self._totals)
-        for _ in range(max(1, round(duration_s * self._substeps_per_s))):
-            if not self._substep(held, report):
+        steps_left = max(1, round(duration_s * self._substeps_per_s))
+        while steps_left > 0:
+            taken = self._block(held, report, steps_left)
+            if not taken:
                 report.termination = "non_finite"
                 report.termination_detail = (
                     f"non_finite at t = {self.data.time:.6f} s: MuJoCo's state or acceleration "
                     "left the finite numbers"
                 )
                 break
+            steps_left -= taken
         for key in _TOTALS:
             setattr(report, key, self._totals[key] - before[key])
         return report
@@ -363,13 +374,14 @@ class MujocoBackend:
             return np.zeros(len(self._limits))
         return self._reference_motor[self._orders[self._torque_stance]]
 
-    def _substep(self, held: np.ndarray, report: PeriodReport) -> bool:
-        """One ``mj_step`` with the controller at its start (at a sample, if sampled); False on a
-        non-finite state. ``held`` is in stance order when continuous, per motor when sampled.
+    def _block(self, held: np.ndarray, report: PeriodReport, steps_left: int) -> int:
+        """A block of ``mj_step``s with the input held (see the module docstring): one step when
+        continuous, else to the next sample instant (at most ``steps_left``), with the controller
+        and the bookkeeping at its start. The steps taken; 0 on a non-finite state. ``held`` is
+        in stance order when continuous, per motor when sampled.
 
-        This is the backend's inner loop, run 2,000 times a simulated second, so it does in
-        Python only what changes from step to step (see :meth:`_set_field`,
-        :meth:`_applied_torque`)."""
+        This is the backend's inner loop, so it does in Python only what changes from block to
+        block (see :meth:`_set_field`, :meth:`_applied_torque`)."""
         model, data = self.model, self.data
         if self._field.patches:  # the friction under each foot
             for foot, geom in enumerate(self._foot_geoms):
@@ -401,17 +413,21 @@ class MujocoBackend:
             stance_held = held if clock is None else held[order]
             data.ctrl[order] = np.minimum(np.maximum(reference + stance_held, low), high)
             since = 0
-        self._since_sample = (since or 0) + 1
+        assert since is not None  # (None only before the first sample, which it forces)
+        steps = 1 if clock is None else min(self._steps_per_sample - since, steps_left)
+        self._since_sample = since + steps
         self._torque_stance = stance
         joint_velocity = data.qvel[self._actuated_dofs].tolist()  # (before the step moves it)
         mujoco.mj_step2(model, data)
+        if steps > 1:  # the rest of the sample interval, the input held
+            mujoco.mj_step(model, data, nstep=steps - 1)
         # (A sum is NaN or infinite when an entry is, and stays finite for any state MuJoCo
         # itself accepts, whose entries are below 1e10; summed in Python, it is one call.)
         if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
-            return False
+            return 0
         if self._bad_qacc.number > 0:
-            return False
-        dt = self._timestep_s
+            return 0
+        dt = self._timestep_s * steps  # s, the block's length
         motor_power = positive_power = 0.0  # W, summed over the motors in order
         for torque, velocity in zip(data.ctrl.tolist(), joint_velocity, strict=True):
             motor_power += torque * velocity
@@ -429,7 +445,7 @@ class MujocoBackend:
             self._forces = np.array(forces)
         elif self._forces.any():
             self._forces = np.zeros((2, 2))
-        return True
+        return steps
 
     def _read_contacts(self, report: PeriodReport | None) -> list[float]:
         """Contact flags, modes and the stance foot from the current collisions; returns each

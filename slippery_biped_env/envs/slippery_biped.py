@@ -261,11 +261,14 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
       torque held, the contact problem at every instant has a known input, so the closed-loop
       contact faults of the continuous IO law (``contact_inconsistent``) and the relabelling
       chatter of either law (``zeno``) no longer end episodes on slippery ground. The reward,
-      observations and everything else are v1's. What remains (``benchmarks/soak.py``: 2 of
-      166 random-residual episodes, besides painleve): ``painleve`` where the configuration is
-      one (its evidence shows ``J_z D^-1 Jt^T`` or ``det A`` <= 0; with both feet sliding apart
-      the two-contact problem is Painleve well below the one-foot threshold of mu ~ 0.4), and
-      a rare ``zeno`` of a foot hopping on and off the ground under large residual noise.
+      observations and everything else are v1's; with ``physics="mujoco"`` the backend's Python
+      (contacts, modes, work integrals) runs once per sample interval, at the controller's rate,
+      rather than at every 0.5 ms step (see its module docstring). What remains
+      (``benchmarks/soak.py``: 2 of 166 random-residual episodes, besides painleve):
+      ``painleve`` where the configuration is one (its evidence shows ``J_z D^-1 Jt^T`` or
+      ``det A`` <= 0; with both feet sliding apart the two-contact problem is Painleve well
+      below the one-foot threshold of mu ~ 0.4), and a rare ``zeno`` of a foot hopping on and
+      off the ground under large residual noise.
       The rate was chosen by measurement (``benchmarks/reference_rate.py``): the lowest rate at
       which speed, MCOT+ and slip per step change by less than 2 %, and the lowest walkable grid
       mu not at all, against the next allowed rate at least 4x higher, for sticky-0.30 and
