@@ -129,8 +129,10 @@ class Args:
     """overrides of the agent's SB3 hyperparameters as JSON, e.g. '{"learning_rate": 1e-4}'"""
     normalize_reward: Annotated[bool | None, _default("yes for PPO, no for SAC")] = None
     """normalise rewards too, not only observations"""
-    vec_env: Literal["dummy", "subproc"] = "dummy"
-    """step the envs in this process or in one worker process each"""
+    vec_env: Literal["batched", "dummy", "subproc"] = "batched"
+    """how the envs are stepped: 'batched', one gym.make_vec VectorEnv in this process (the same
+    episodes as 'dummy', single envs in this process, with less per-step overhead); 'subproc',
+    one worker process each"""
     export_shipped: bool = False
     """also export the final policy into agents/shipped/<agent>/ (package data)"""
     progress_bar: bool = True

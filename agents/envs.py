@@ -1,26 +1,44 @@
 """Training environments: the env with an episode summary, vectorised and observation-normalised.
 
-Everything here goes through ``gym.make`` and the env's documented ``info`` keys, so it keeps
-working whatever physics runs underneath.
+Everything here goes through the registered env ids (``gym.make``, ``gym.make_vec``) and the
+env's documented ``info`` keys, so it keeps working whatever physics runs underneath. Several envs
+are one :class:`~slippery_biped_env.envs.vector.SlipperyBipedVectorEnv` (``vec_env="batched"``,
+the default) behind :class:`VectorEnvAdapter`, SB3's ``VecEnv`` interface, or SB3's own
+``DummyVecEnv``/``SubprocVecEnv`` over single envs; all three give the same episodes.
 """
 
 from __future__ import annotations
 
 import math
 import signal
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.env_util import is_wrapped
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.metrics import walks
 
-__all__ = ["SUMMARY_KEY", "EpisodeSummary", "FrictionBands", "episode_outcome", "make_vec_env"]
+__all__ = [
+    "SUMMARY_KEY",
+    "VEC_ENVS",
+    "EpisodeSummary",
+    "FrictionBands",
+    "VectorEnvAdapter",
+    "episode_outcome",
+    "make_vec_env",
+]
+
+#: How :func:`make_vec_env` steps several envs: one batched VectorEnv in this process, SB3's
+#: DummyVecEnv (single envs, this process) or SubprocVecEnv (one worker process each).
+VEC_ENVS = ("batched", "dummy", "subproc")
 
 #: The ``info`` key under which :class:`EpisodeSummary` reports a finished episode.
 SUMMARY_KEY = "episode_summary"
@@ -145,6 +163,96 @@ class EpisodeSummary(gym.Wrapper):
         }
 
 
+class VectorEnvAdapter(VecEnv):
+    """A Gymnasium ``VectorEnv`` with same-step autoreset, as stable-baselines3's ``VecEnv``.
+
+    What SB3's ``DummyVecEnv`` over ``Monitor``-wrapped single envs gives, from one
+    :class:`~slippery_biped_env.envs.vector.SlipperyBipedVectorEnv`: ``dones`` (terminated or
+    truncated), each env's info of the step with ``TimeLimit.truncated``, and at an episode's end
+    its last info with ``terminal_observation`` and Monitor's ``episode`` (return ``r``, length
+    ``l``, wall time ``t`` since the adapter was made); the new episode's first info goes to
+    ``reset_infos``. Infos are fresh dicts every step, so they are not deep-copied.
+    """
+
+    def __init__(self, vector_env: Any):
+        self.vector_env = vector_env
+        n = vector_env.num_envs
+        super().__init__(n, vector_env.single_observation_space, vector_env.single_action_space)
+        self._actions: np.ndarray | None = None
+        self._returns = np.zeros(n)
+        self._lengths = np.zeros(n, dtype=int)
+        self._started = time.time()
+
+    def reset(self) -> np.ndarray:
+        options = self._options[0] if all(o == self._options[0] for o in self._options) else None
+        if options is None and any(self._options):
+            raise ValueError("a batched env resets every env with the same options")
+        observations, _ = self.vector_env.reset(seed=list(self._seeds), options=options or None)
+        self.reset_infos = list(self.vector_env.env_infos)
+        self._returns[:], self._lengths[:] = 0.0, 0
+        self._reset_seeds()
+        self._reset_options()
+        return observations
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> VecEnvStepReturn:
+        observations, rewards, terminations, truncations, env_infos = self.vector_env.step_envs(
+            self._actions
+        )
+        self._returns += rewards
+        self._lengths += 1
+        dones = terminations | truncations
+        infos: list[dict[str, Any]] = []
+        for i, info in enumerate(env_infos):
+            if dones[i]:
+                self.reset_infos[i] = {
+                    k: v for k, v in info.items() if k not in ("final_obs", "final_info")
+                }
+                info = dict(info["final_info"])
+                info["terminal_observation"] = env_infos[i]["final_obs"]
+                info["episode"] = {
+                    "r": round(float(self._returns[i]), 6),
+                    "l": int(self._lengths[i]),
+                    "t": round(time.time() - self._started, 6),
+                }
+                self._returns[i], self._lengths[i] = 0.0, 0
+            else:
+                info = dict(info)
+            info["TimeLimit.truncated"] = bool(truncations[i] and not terminations[i])
+            infos.append(info)
+        return observations, rewards.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self.vector_env.close()
+
+    def _targets(self, indices: VecEnvIndices) -> list[gym.Env]:
+        return [self.vector_env.envs[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [env.get_wrapper_attr(attr_name) for env in self._targets(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for env in self._targets(indices):
+            setattr(env, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
+    ) -> list[Any]:
+        return [
+            env.get_wrapper_attr(method_name)(*method_args, **kwargs)
+            for env in self._targets(indices)
+        ]
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        # The adapter gives Monitor's episode statistics itself.
+        targets = self._targets(indices)
+        return [wrapper_class is Monitor or is_wrapped(env, wrapper_class) for env in targets]
+
+
 def _env_factory(
     env_id: str,
     env_kwargs: Mapping[str, Any],
@@ -169,26 +277,40 @@ def make_vec_env(
     env_kwargs: Mapping[str, Any],
     n_envs: int,
     *,
-    vec_env: Literal["dummy", "subproc"] = "dummy",
+    vec_env: Literal["batched", "dummy", "subproc"] = "batched",
     normalize_reward: bool = False,
     gamma: float = 0.99,
     clip_obs: float = 10.0,
     friction_bands: Sequence[Sequence[float]] | None = None,
 ) -> VecNormalize:
-    """``n_envs`` copies of ``gym.make(env_id, **env_kwargs)``, each with an
-    :class:`EpisodeSummary` and SB3's ``Monitor``, stepped in this process (``"dummy"``) or in
-    worker processes (``"subproc"``), under a ``VecNormalize`` that normalises observations (and
-    rewards, if asked, by the running std of the ``gamma``-discounted return). With
-    ``friction_bands``, each env draws its episodes' mu through :class:`FrictionBands`."""
+    """``n_envs`` envs of ``env_id`` with ``env_kwargs``, each with an :class:`EpisodeSummary`
+    and SB3's ``Monitor`` statistics, under a ``VecNormalize`` that normalises observations (and
+    rewards, if asked, by the running std of the ``gamma``-discounted return). ``"batched"``: one
+    ``gym.make_vec`` VectorEnv in this process (:class:`VectorEnvAdapter`); ``"dummy"``: single
+    envs in this process; ``"subproc"``: one worker process each. With ``friction_bands``, each
+    env draws its episodes' mu through :class:`FrictionBands`."""
     if n_envs < 1:
         raise ValueError(f"n_envs must be at least 1, not {n_envs}")
-    if vec_env not in ("dummy", "subproc"):
-        raise ValueError(f"vec_env must be 'dummy' or 'subproc', not {vec_env!r}")
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, not {vec_env!r}")
+    envs: VecEnv
+    if vec_env == "batched":
+
+        def wrap(env: gym.Env) -> gym.Env:
+            return EpisodeSummary(FrictionBands(env, friction_bands) if friction_bands else env)
+
+        vector = gym.make_vec(
+            env_id, n_envs, vectorization_mode="vector_entry_point", wrapper=wrap, **env_kwargs
+        )
+        envs = VectorEnvAdapter(vector)
+        return VecNormalize(
+            envs, norm_obs=True, norm_reward=normalize_reward, clip_obs=clip_obs, gamma=gamma
+        )
     factories = [
         _env_factory(env_id, env_kwargs, vec_env == "subproc", friction_bands)
         for _ in range(n_envs)
     ]
-    envs: VecEnv = DummyVecEnv(factories) if vec_env == "dummy" else SubprocVecEnv(factories)
+    envs = DummyVecEnv(factories) if vec_env == "dummy" else SubprocVecEnv(factories)
     return VecNormalize(
         envs, norm_obs=True, norm_reward=normalize_reward, clip_obs=clip_obs, gamma=gamma
     )

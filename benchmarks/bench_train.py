@@ -8,7 +8,9 @@ training; the first of each is a warm-up and not timed. SlipperyBiped runs as ``
 it (the newest version, residual mode, friction drawn from [0.05, 1]). The ratio at 1 means the
 env costs PPO no more than Walker2d does; the target is at least 1.2. SB3's own cost per step
 bounds that ratio, so the env's share of PPO's step time is reported too: the same vectorised
-envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's time.
+envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's time. A
+third row runs SlipperyBiped as ``train.py`` now steps it: one batched VectorEnv behind
+``agents.envs.VectorEnvAdapter`` (``agents.envs.make_vec_env``, with its episode summaries).
 
 Run: ``python benchmarks/bench_train.py [--rollouts 3] [--n-envs 4]``.
 """
@@ -24,10 +26,12 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from agents import envs as training_envs
 from agents.builders import AGENTS, build_model
 from slippery_biped_env.envs import LATEST_ENV_ID
 
 AGENT = "residual-ppo"
+BATCHED = f"{LATEST_ENV_ID} batched"
 ENVS = {
     LATEST_ENV_ID: {"friction": (0.05, 1.0), "action_mode": "residual"},
     "Walker2d-v5": {},
@@ -46,14 +50,18 @@ def main() -> None:
     n_steps = args.n_steps or AGENTS[AGENT].hyperparameters["n_steps"]
     rollout = n_steps * args.n_envs
     models = {}
-    for env_id, kwargs in ENVS.items():
-        venv = VecNormalize(
-            make_vec_env(env_id, n_envs=args.n_envs, seed=0, env_kwargs=kwargs), norm_reward=False
-        )
+    for env_id in (*ENVS, BATCHED):
+        if env_id == BATCHED:
+            venv = training_envs.make_vec_env(LATEST_ENV_ID, ENVS[LATEST_ENV_ID], args.n_envs)
+        else:
+            venv = VecNormalize(
+                make_vec_env(env_id, n_envs=args.n_envs, seed=0, env_kwargs=ENVS[env_id]),
+                norm_reward=False,
+            )
         model = build_model(AGENT, venv, seed=0, overrides={"n_steps": n_steps})
         model.learn(rollout)  # warm-up: first resets, compilation caches, allocation
         models[env_id] = model
-    elapsed = dict.fromkeys(ENVS, 0.0)
+    elapsed = dict.fromkeys(models, 0.0)
     for _ in range(args.rollouts):
         for env_id, model in models.items():
             start = time.perf_counter()
@@ -67,9 +75,10 @@ def main() -> None:
     print(f"SB3 PPO, {args.n_envs} envs x {n_steps} steps per rollout, {args.rollouts} rollouts:")
     for env_id, rate in rates.items():
         share = alone[env_id] / elapsed[env_id]
-        print(f"  {env_id:18s} {rate:7.0f} env steps/s, the env {share:.0%} of PPO's time")
-    biped, walker = rates[LATEST_ENV_ID], rates["Walker2d-v5"]
-    print(f"ratio {LATEST_ENV_ID} / Walker2d-v5: {biped / walker:.2f} (target >= 1.2)")
+        print(f"  {env_id:26s} {rate:7.0f} env steps/s, the env {share:.0%} of PPO's time")
+    walker = rates["Walker2d-v5"]
+    for env_id in (LATEST_ENV_ID, BATCHED):
+        print(f"ratio {env_id} / Walker2d-v5: {rates[env_id] / walker:.2f} (target >= 1.2)")
 
 
 def env_alone_s(venv, steps: int) -> float:

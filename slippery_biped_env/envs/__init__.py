@@ -1,7 +1,8 @@
 """Gymnasium environments; importing ``slippery_biped_env`` registers ``SlipperyBiped-v0``,
 ``SlipperyBiped-v1`` (v0 with a reward that tracks the gait's nominal speed instead of paying for
 progress) and ``SlipperyBiped-v2`` (v1 with the reference controller sampled at a fixed rate, as
-on hardware); see the env's Version History."""
+on hardware); see the env's Version History. Each also has a vector entry point
+(:mod:`.vector`): ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``."""
 
 from gymnasium.envs.registration import register, registry
 
@@ -36,10 +37,14 @@ DEFAULT_REFERENCE_RATE_HZ = 1000.0
 #: v2's defaults that differ from v0's: v1's reward, and the reference controller sampled.
 V2_KWARGS = {**V1_KWARGS, "reference_rate": DEFAULT_REFERENCE_RATE_HZ}
 
+#: ``gym.make_vec(..., vectorization_mode="vector_entry_point")``: N robots in one VectorEnv.
+_VECTOR_ENTRY_POINT = "slippery_biped_env.envs.vector:SlipperyBipedVectorEnv"
+
 if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="slippery_biped_env.envs.slippery_biped:SlipperyBipedEnv",
+        vector_entry_point=_VECTOR_ENTRY_POINT,
         max_episode_steps=MAX_EPISODE_STEPS,
     )
 for _id, _kwargs in ((V1_ENV_ID, V1_KWARGS), (LATEST_ENV_ID, V2_KWARGS)):
@@ -47,6 +52,7 @@ for _id, _kwargs in ((V1_ENV_ID, V1_KWARGS), (LATEST_ENV_ID, V2_KWARGS)):
         register(
             id=_id,
             entry_point="slippery_biped_env.envs.slippery_biped:SlipperyBipedEnv",
+            vector_entry_point=_VECTOR_ENTRY_POINT,
             max_episode_steps=MAX_EPISODE_STEPS,
             kwargs=_kwargs,
         )
