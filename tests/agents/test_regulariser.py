@@ -111,3 +111,15 @@ def test_bad_settings_are_named(demonstrations):
         "friction": [0.05, 0.12],
         "steps": 20_000,
     }
+
+
+def test_the_loss_is_zero_on_the_policys_own_actions_and_positive_otherwise(demonstrations):
+    model, venv = tiny_model("residual-ppo")
+    _, predict = actor_of(model)
+    normalised = model.get_vec_normalize_env().normalize_obs(demonstrations.observations)
+    with torch.no_grad():
+        own = predict(torch.as_tensor(normalised, dtype=torch.float32)).numpy()
+    itself = Demonstrations(demonstrations.observations, own)
+    assert BehaviourCloningTerm(model, itself, 1.0).loss().item() == pytest.approx(0.0, abs=1e-12)
+    assert BehaviourCloningTerm(model, demonstrations, 1.0).loss().item() > 1e-4
+    venv.close()
