@@ -727,7 +727,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         foot has slid, climbs one walkable mu per step, since a step without a slide says the
         ground gave what the gait asked. Once a slide has measured mu, the gait is the one for
         the estimate: the measurement, raised by the force ratios of sticking feet (lower
-        bounds), and replaced by the next slide's.
+        bounds), and replaced by the next slide's; but never one that needs less friction
+        while the current gait still walks there (:meth:`.AdaptiveGaits.select_from`).
         A measurement does not decay: only a slide tells that the ground has changed, and a
         drop shows itself at once as one.
 
@@ -744,8 +745,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
                 rung = min(levels.index(self._climbed_mu) + 1, len(levels) - 1)
                 self._climbed_mu = levels[rung]
                 index = self.adaptive.select(self._climbed_mu)
-            else:
-                index = self.adaptive.select(self._estimator.estimate)
+            else:  # (never down to a gait for less friction while this one walks)
+                index = self.adaptive.select_from(self._gait_index, self._estimator.estimate)
         if index != self._gait_index:
             self._use_gait(index)
             alpha, p0, p1 = self._blend(

@@ -190,6 +190,21 @@ class AdaptiveGaits:
 
         return min(walking, key=lambda i: (miss(i), -self.walkable_mu[i], -i))
 
+    def select_from(self, current: int, mu: float) -> int:
+        """The gait for friction ``mu`` when gait ``current`` runs now: :meth:`select`'s choice,
+        unless it needs no more friction than ``current`` while ``current`` walks at ``mu``.
+
+        A switch to a gait that needs more friction is what a rise of the estimate is for (a
+        cheaper gait on grippier ground), and one forced by ``current`` no longer walking is
+        taken too. A switch to a gait that needs less friction, while the current one walks,
+        would only bring the settled speed nearer the nominal one; it is left out, because a
+        switch is the riskiest moment of the adaptive reference: blended over a step from a
+        faster gait to a slower one under IO, it ends in a joint-limit fall (at mu = 0.12 from
+        slippery-0.30 to the ice gait: every episode, while either gait alone walks there)."""
+        best = self.select(mu)
+        walks = self.walkable_mu[current] <= mu * (1.0 + BIN_TOLERANCE)
+        return current if walks and self.walkable_mu[best] <= self.walkable_mu[current] else best
+
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(gait.name for gait in self.gaits)

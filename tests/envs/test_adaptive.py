@@ -69,21 +69,24 @@ def test_the_oracle_starts_on_the_gait_for_the_ground():
 
 def test_on_a_patch_the_gait_follows_the_estimate_across_the_bins():
     """Dry ground, then a patch of mu = 0.1 from x = 1 m: the first slide on it measures mu, and
-    the next choice is a gait that walks there, below the dry-ground one."""
+    from then on the gait is one that walks there: the estimate's choice when a switch is
+    taken, or the current gait if it walks there already (never a switch down while it does)."""
     env = _make(reference_controller="pd", friction=1.0, friction_patches=[(1.0, 3.0, 0.1)])
     periods = _run(env, 4.5)
-    switched_down = False
-    pairs = itertools.pairwise(periods)
-    for (before, index_before, _, _), (after, index_after, measured, climbed) in pairs:
+    estimates = []
+    for (before, index_before, _, _), (after, index_after, measured, climbed) in itertools.pairwise(
+        periods
+    ):
+        if measured:
+            estimates.append(after["friction_estimate"])
         if index_after == index_before:
             continue
         assert after["steps_walked"] > before["steps_walked"]
         if measured:  # the estimate's gait; before any slide, the climb's
             assert index_after == env.adaptive.select(after["friction_estimate"])
-            switched_down |= env.adaptive.walkable_mu[index_after] < 0.1 * 1.02
         else:
             assert index_after == env.adaptive.select(climbed)
-    assert switched_down
+    assert estimates and abs(estimates[-1] - 0.1) < 1e-9  # a slide on the patch measured it
     assert env.adaptive.walkable_mu[env._gait_index] <= 0.1 * 1.02
 
 
@@ -117,3 +120,14 @@ def test_state_restores_a_blended_step_bit_for_bit():
 def test_bad_adaptive_arguments_are_named(kwargs, message):
     with pytest.raises((ValueError, TypeError), match=message):
         _make(**kwargs)
+
+
+def test_a_measured_mu_between_the_bins_does_not_switch_io_down_to_a_fall():
+    """On mu = 0.12 the climb reaches the gait for 0.1 and a slide then measures 0.12, where the
+    ice gait would settle nearer the nominal speed; switched to it, IO fell every time (20 of 20
+    seeds), so the gait that walks is kept."""
+    env = _make(reference_controller="io", friction=0.12)
+    periods = _run(env, 6.0, seed=7000)
+    assert periods[-1][0]["termination_reason"] is None and len(periods) == 601
+    measured = [index for _, index, was_measured, _ in periods if was_measured]
+    assert measured and all(b >= a for a, b in itertools.pairwise(measured))
