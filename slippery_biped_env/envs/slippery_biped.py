@@ -728,7 +728,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         ground gave what the gait asked. Once a slide has measured mu, the gait is the one for
         the estimate: the measurement, raised by the force ratios of sticking feet (lower
         bounds), and replaced by the next slide's; but never one that needs less friction
-        while the current gait still walks there (:meth:`.AdaptiveGaits.select_from`).
+        while the current gait still walks there, and, when the current gait no longer walks,
+        the nearest gait down (:meth:`.AdaptiveGaits.select_from`).
         A measurement does not decay: only a slide tells that the ground has changed, and a
         drop shows itself at once as one.
 

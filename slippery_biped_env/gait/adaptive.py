@@ -191,19 +191,27 @@ class AdaptiveGaits:
         return min(walking, key=lambda i: (miss(i), -self.walkable_mu[i], -i))
 
     def select_from(self, current: int, mu: float) -> int:
-        """The gait for friction ``mu`` when gait ``current`` runs now: :meth:`select`'s choice,
-        unless it needs no more friction than ``current`` while ``current`` walks at ``mu``.
+        """The gait for friction ``mu`` when gait ``current`` runs now.
 
-        A switch to a gait that needs more friction is what a rise of the estimate is for (a
-        cheaper gait on grippier ground), and one forced by ``current`` no longer walking is
-        taken too. A switch to a gait that needs less friction, while the current one walks,
-        would only bring the settled speed nearer the nominal one; it is left out, because a
-        switch is the riskiest moment of the adaptive reference: blended over a step from a
-        faster gait to a slower one under IO, it ends in a joint-limit fall (at mu = 0.12 from
-        slippery-0.30 to the ice gait: every episode, while either gait alone walks there)."""
-        best = self.select(mu)
-        walks = self.walkable_mu[current] <= mu * (1.0 + BIN_TOLERANCE)
-        return current if walks and self.walkable_mu[best] <= self.walkable_mu[current] else best
+        A switch is the riskiest moment of the adaptive reference: blended over a step from a
+        gait for more friction to one for less, IO fell in every episode at mu = 0.12 (from
+        slippery-0.30 to the ice gait, while either gait alone walks there), and in most at
+        0.07-0.08. So:
+
+        * while ``current`` walks at ``mu``, :meth:`select`'s choice is taken only if it needs
+          more friction (a cheaper gait on grippier ground); a switch down would only bring the
+          settled speed nearer the nominal one;
+        * when ``current`` no longer walks at ``mu``, the switch is forced, and goes to the
+          nearest gait down: of those that walk there, the one that needs the most friction
+          (ties: the nearest in the library's order), the smallest change of gait.
+        """
+        reach = mu * (1.0 + BIN_TOLERANCE)
+        need = self.walkable_mu
+        if need[current] <= reach:
+            best = self.select(mu)
+            return best if need[best] > need[current] else current
+        walking = [i for i, n in enumerate(need) if n <= reach] or [0]
+        return max(walking, key=lambda i: (need[i], -abs(i - current)))
 
     @property
     def names(self) -> tuple[str, ...]:

@@ -69,8 +69,8 @@ def test_the_oracle_starts_on_the_gait_for_the_ground():
 
 def test_on_a_patch_the_gait_follows_the_estimate_across_the_bins():
     """Dry ground, then a patch of mu = 0.1 from x = 1 m: the first slide on it measures mu, and
-    from then on the gait is one that walks there: the estimate's choice when a switch is
-    taken, or the current gait if it walks there already (never a switch down while it does)."""
+    from then on the gait is one that walks there: the current gait if it walks there already
+    (never a switch down while it does), else the nearest gait down that does."""
     env = _make(reference_controller="pd", friction=1.0, friction_patches=[(1.0, 3.0, 0.1)])
     periods = _run(env, 4.5)
     estimates = []
@@ -83,7 +83,7 @@ def test_on_a_patch_the_gait_follows_the_estimate_across_the_bins():
             continue
         assert after["steps_walked"] > before["steps_walked"]
         if measured:  # the estimate's gait; before any slide, the climb's
-            assert index_after == env.adaptive.select(after["friction_estimate"])
+            assert index_after == env.adaptive.select_from(index_before, after["friction_estimate"])
         else:
             assert index_after == env.adaptive.select(climbed)
     assert estimates and abs(estimates[-1] - 0.1) < 1e-9  # a slide on the patch measured it

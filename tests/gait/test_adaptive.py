@@ -122,7 +122,7 @@ def test_the_blend_starts_the_new_gait_with_zero_output(amber):
     assert blend(*new.controller_gait(), new.stance_leg, late)[1] == new.p0
 
 
-def test_from_a_gait_that_walks_it_switches_up_or_when_forced_never_down():
+def test_from_a_gait_that_walks_it_switches_up_or_when_forced_to_the_nearest_gait_down():
     adaptive = AdaptiveGaits.named("adaptive-0.30", "io")
     need = adaptive.walkable_mu
     fastest = max(range(len(need)), key=lambda i: need[i])  # the gait for dry ground
@@ -131,4 +131,5 @@ def test_from_a_gait_that_walks_it_switches_up_or_when_forced_never_down():
     assert need[lower] < need[slide]  # select alone would switch down at 0.12 ...
     assert adaptive.select_from(slide, 0.12) == slide  # ... while this gait walks there
     assert adaptive.select_from(slide, 1.0) == adaptive.select(1.0) == fastest  # up: taken
-    assert adaptive.select_from(fastest, 0.1) == adaptive.select(0.1)  # forced down: taken
+    forced = adaptive.select_from(fastest, 0.08)  # forced down: to the nearest gait that walks
+    assert need[forced] == max(n for n in need if n <= 0.08 * (1 + BIN_TOLERANCE))
