@@ -138,7 +138,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     library index's speeds). It decides after the
     control period in which a step began, from the robot's friction estimate (or, with
     ``adaptive_oracle``, the true mu under the new stance foot): an episode starts on the ice
-    gait, climbs one walkable mu per step until a foot slides, then follows the estimate. A switch
+    gait, climbs one walkable mu per step until a foot slides, then follows the estimate, but
+    never down while its gait walks there, and only to the nearest gait down when it must
+    (:meth:`~slippery_biped_env.gait.adaptive.AdaptiveGaits.select_from`). A switch
     is blended over the rest of its step (:class:`~slippery_biped_env.control.GaitBlend`), so
     the outputs start from where the joints are. ``info["gait"]`` names the gait in use and
     ``info["friction_estimate"]`` the estimate; ``tau`` in the observation is the phase of the
