@@ -184,10 +184,10 @@ class VectorEnvAdapter(VecEnv):
         self._started = time.time()
 
     def reset(self) -> np.ndarray:
-        options = self._options[0] if all(o == self._options[0] for o in self._options) else None
-        if options is None and any(self._options):
+        options = self._options[0] or None
+        if any((other or None) != options for other in self._options):
             raise ValueError("a batched env resets every env with the same options")
-        observations, _ = self.vector_env.reset(seed=list(self._seeds), options=options or None)
+        observations, _ = self.vector_env.reset(seed=list(self._seeds), options=options)
         self.reset_infos = list(self.vector_env.env_infos)
         self._returns[:], self._lengths[:] = 0.0, 0
         self._reset_seeds()

@@ -125,7 +125,8 @@ def run_episode(
     window = (0.0, 0.0, 0)  # hip x, slip, steps at the steady window's start
     steady_work_j = 0.0
 
-    def check_friction(observation: np.ndarray, info: dict[str, Any]) -> None:
+    def start(observation: np.ndarray, info: dict[str, Any]) -> None:
+        """Check the episode's friction; the steady window starts here until the transient ends."""
         nonlocal window
         if info["mu"] != spec.mu and not kwargs.get("friction_patches"):
             raise RuntimeError(f"{spec.env_id} did not take the episode's friction {spec.mu}")
@@ -148,7 +149,7 @@ def run_episode(
             policy,
             seed=spec.seed,
             options={"friction": spec.reset_mu},
-            on_reset=check_friction,
+            on_reset=start,
             on_step=account,
         )
     except NoConsistentStart:  # the env found no start consistent with this friction

@@ -179,8 +179,8 @@ class AdaptiveGaits:
         :data:`BIN_TOLERANCE`; the lowest gait if none does), the one whose settled speed at the
         highest grid mu not above ``mu`` is nearest the nominal speed; ties, and gaits with no
         figure there, go to the one that needs the most friction."""
-        reach = mu * (1.0 + BIN_TOLERANCE)
-        walking = [i for i, need in enumerate(self.walkable_mu) if need <= reach] or [0]
+        reach = _reach(mu)
+        walking = self.walking_at(mu)
 
         def miss(i: int) -> float:
             known = [grid for grid in self.settled_speed_mps[i] if grid <= reach]
@@ -205,14 +205,23 @@ class AdaptiveGaits:
           nearest gait down: of those that walk there, the one that needs the most friction
           (ties: the nearest in the library's order), the smallest change of gait.
         """
-        reach = mu * (1.0 + BIN_TOLERANCE)
         need = self.walkable_mu
-        if need[current] <= reach:
+        if current in self.walking_at(mu):
             best = self.select(mu)
             return best if need[best] > need[current] else current
-        walking = [i for i, n in enumerate(need) if n <= reach] or [0]
-        return max(walking, key=lambda i: (need[i], -abs(i - current)))
+        return max(self.walking_at(mu), key=lambda i: (need[i], -abs(i - current)))
+
+    def walking_at(self, mu: float) -> list[int]:
+        """The gaits that walk at friction ``mu`` (walkable mu reached within
+        :data:`BIN_TOLERANCE`); the lowest gait if none does."""
+        reach = _reach(mu)
+        return [i for i, need in enumerate(self.walkable_mu) if need <= reach] or [0]
 
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(gait.name for gait in self.gaits)
+
+
+def _reach(mu: float) -> float:
+    """The highest walkable mu, or grid mu, that counts as reached at friction ``mu``."""
+    return mu * (1.0 + BIN_TOLERANCE)
