@@ -13,6 +13,7 @@ import warnings
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 import pytest
 
 from slippery_biped_env.dynamics import compiled
@@ -161,3 +162,47 @@ def test_four_threads_compiling_the_same_new_function_at_once(private_cache):
     files = sorted(p.name for p in (private_cache / "cache").iterdir())
     assert len(files) == 2 and files[1] == files[0] + ".json"  # no temporary left behind
     assert compiled._problem(private_cache / "cache" / files[0]) is None
+
+
+def _chain_like(name: str) -> ca.Function:
+    """Enough arithmetic for a vectorising compiler to reorder, were it allowed to."""
+    x = ca.SX.sym("x", 8)
+    terms = [
+        ca.sin(x[i]) * x[(i + 1) % 8] + ca.cos(x[(i + 3) % 8]) / (1 + x[i] ** 2) for i in range(8)
+    ]
+    return ca.Function(name, [x], [ca.vertcat(*terms), ca.sum1(ca.vertcat(*terms))])
+
+
+def test_a_library_for_this_processor_gives_the_portable_library_s_numbers_bit_for_bit(
+    private_cache, monkeypatch
+):
+    x = ca.DM(np.random.default_rng(0).normal(size=8))
+    tuned = compile_to_c(_chain_like("tuned"))
+    monkeypatch.setattr(compiled, "_HOST_FLAGS", ())
+    portable = compile_to_c(_chain_like("portable"))
+    assert tuned.is_a("External") and portable.is_a("External")
+    for a, b in zip(tuned(x), portable(x), strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_a_compiler_that_rejects_the_host_flags_builds_without_them(private_cache, monkeypatch):
+    wrapper = private_cache / "picky-cc"
+    wrapper.write_text(
+        f'#!/bin/sh\nfor a in "$@"; do [ "$a" = "-march=native" ] && exit 1; done\n'
+        f'exec {compiled._compiler()} "$@"\n'
+    )
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CC", str(wrapper))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no fallback to the VM, no warning
+        function = compile_to_c(_function("picky"))
+    assert function.is_a("External")
+    assert float(function(0.5)) == pytest.approx(_VALUE, rel=1e-15)
+
+
+def test_the_cache_keeps_one_library_per_kind_of_processor(private_cache, monkeypatch):
+    compile_to_c(_function("shared_home"))
+    monkeypatch.setattr(compiled, "_processor", lambda: "another machine")
+    compile_to_c(_function("shared_home"))
+    libraries = [p for p in (private_cache / "cache").iterdir() if p.suffix == ".so"]
+    assert len(libraries) == 2
