@@ -23,7 +23,7 @@ from slippery_biped_env.hybrid.domains import Domain, edge_name
 from slippery_biped_env.hybrid.events import Fault
 from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot
 from slippery_biped_env.hybrid.recording import TrajectoryRecorder
-from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS
+from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS, ChainRun
 from slippery_biped_env.hybrid.stepping import reached
 from slippery_biped_env.hybrid.transitions import TransitionRules
 
@@ -110,11 +110,13 @@ class AdvanceLoop:
         if due and (fault := rules.sample(motion.foot_modes[0])) is not None:
             return fault
         settled = False  # whether the contact modes are known to hold under the held input
+        chain = None  # the chain that ended the advance, if one did
         while not reached(motion.time, end_time):
             # The event-free intervals ahead in one compiled call. Its first interval checks what
             # settling would (the guards under the new input), so it runs before settling.
-            if self.run_chain(end_time):
+            if (run := self.run_chain(end_time)) is not None:
                 if reached(motion.time, end_time):
+                    chain = run.observed
                     break
                 if (fault := rules.sample(motion.foot_modes[0])) is not None:
                     return fault  # (it stopped at a sample instant)
@@ -141,11 +143,13 @@ class AdvanceLoop:
                 # (the env's, after every period) reads these outputs rather than evaluating.
                 motion.observed = self.bindings.of(motion).observe
             return fault
+        motion.observed = chain  # (its outputs are the observation at this state, under this input)
         return None
 
-    def run_chain(self, end_time: float) -> bool:
-        """The event-free sample intervals ahead in one compiled call (:mod:`.sample_chain`);
-        False if it took none (an event, or a state the chain does not cover, is next)."""
+    def run_chain(self, end_time: float) -> ChainRun | None:
+        """The event-free sample intervals ahead in one compiled call (:mod:`.sample_chain`),
+        taken over; None if it took none (an event, or a state the chain does not cover, is
+        next)."""
         motion, chains = self.motion, self.bindings.chains
         if (
             chains is None
@@ -153,7 +157,7 @@ class AdvanceLoop:
             or self.recorder.enabled
             or self.stepper.separating
         ):
-            return False
+            return None
         residual = motion.held_per_motor[self.bindings.actuator_order(motion.stance)]
         run = chains.run(
             (motion.stance, motion.domain.kind),
@@ -170,13 +174,13 @@ class AdvanceLoop:
             reference_mode=reference_mode(motion.foot_modes[0]),
         )
         if run is None:
-            return False
+            return None
         motion.x, motion.time = run.state, run.time
         self.interval_counts["chain"] += run.intervals
         self.stepper.guards, self.stepper.step_length = run.guards, run.step_length
         motion.reference_sample, motion.next_sample_s = run.reference, run.next_sample_s
         motion.held = run.reference + residual
-        return True
+        return run
 
     def settle_contacts(self) -> tuple[bool, Fault | None]:
         """After a new sample: decide the contact modes again if the new input leaves the

@@ -177,9 +177,8 @@ class CompiledBindings:
         if self.reference is not None:  # the controller is not in the integrator: its sample
             low, high = self.stance_torque_limits[motion.stance]
             sample = np.minimum(np.maximum(motion.reference_sample, low), high)
-        observe = self.of(motion).observe
-        if held is None and motion.observed is observe:  # evaluated at the period's end
-            return self.observation_of(observe, sample)
+        if held is None and motion.observed is not None:  # evaluated at the period's end
+            return self.observation_of(motion.observed, sample)
         held = motion.held if held is None else held
         return self.observe(motion, motion.domain, held, reference_torque=sample)
 
@@ -187,7 +186,7 @@ class CompiledBindings:
     def observation_of(
         observe: CompiledFunction, reference_torque: np.ndarray | None
     ) -> Observation:
-        """The :class:`Observation` in ``observe``'s outputs (copies)."""
+        """The :class:`Observation` in the outputs named as ``observe``'s (copies)."""
         res = observe.res
         return Observation(
             torque=res.torque.copy(),

@@ -54,6 +54,9 @@ __all__ = [
 GROUND_TOL = 1e-9
 
 _SLIPS = (Domain.SLIP_FORWARD, Domain.SLIP_BACKWARD)
+#: Two impact outcomes whose post-impact velocities agree to this (each entry, rad/s or m/s)
+#: are one outcome.
+_SAME_VELOCITY = 1e-12
 _REDUNDANT = (
     "the contacts' constraints are dependent (J D^-1 J^T is singular: more constraint rows than "
     "the body can move, as for a rod lying on both ends)"
@@ -261,12 +264,18 @@ def choose_impact(
     kept if consistent: normal impulses non-negative, a sticking foot's impulse in its closed cone
     and its velocity zero, a sliding foot moving in its direction afterwards, a separating foot
     moving up (or not at all). Outcomes with the same post-impact velocity are one outcome.
+
+    The sticking landings are solved first: once one of them is consistent, the paper's rule
+    below discards every sliding landing whatever it gives, so those are not solved (on dry
+    ground, a third of the candidates).
     """
     landing_modes = (Domain.STICK, *_SLIPS)
     other_modes = (Domain.FLIGHT, Domain.STICK, *_SLIPS) if other_on_ground else (Domain.FLIGHT,)
     consistent: list[ImpactOutcome] = []
     singular, redundant = [], False
     for modes in itertools.product(landing_modes, other_modes):
+        if consistent and consistent[0].modes[0] is Domain.STICK and modes[0] is not Domain.STICK:
+            break  # (the sticking landings come first: see above)
         rows, directions = [], []
         owners: list[tuple[int, int | None]] = []
         for foot, mode in enumerate(modes):
@@ -294,7 +303,9 @@ def choose_impact(
                 impulses[foot] = (-modes[foot].slip_direction * mu[foot] * value, value)
             else:
                 impulses[foot, axis] = value
-        distinct = not any(np.allclose(qd_plus, c.qd_plus, rtol=0, atol=1e-12) for c in consistent)
+        distinct = not any(
+            bool((np.abs(qd_plus - c.qd_plus) <= _SAME_VELOCITY).all()) for c in consistent
+        )
         if distinct and _impact_consistent(
             modes, impulses, jacobians, qd_plus, mu, other_on_ground
         ):

@@ -99,9 +99,10 @@ class DomainFunctions:
     air: for solving candidate modes), ``stick`` (1 sticking, 0 slipping), ``sigma`` and ``x_b``.
     Every input and output is reachable by name (``function.arg.mu``, ``.res.guards``).
 
-    ``rhs`` and ``core`` are the symbolic pieces the compiled functions are made of (the
-    right-hand side with its guards, and one Dormand-Prince step from ``(x, f(x))``), kept to
-    compose further compiled functions from the same arithmetic (:mod:`.sample_chain`).
+    ``rhs``, ``core`` and ``observation`` are the symbolic pieces the compiled functions are
+    made of (the right-hand side with its guards, one Dormand-Prince step from ``(x, f(x))``,
+    and ``observe``), kept to compose further compiled functions from the same arithmetic
+    (:mod:`.sample_chain`).
     """
 
     stance_leg: str
@@ -111,6 +112,7 @@ class DomainFunctions:
     observe: CompiledFunction
     rhs: ca.Function
     core: ca.Function
+    observation: ca.Function
 
     @property
     def guards(self) -> tuple[GuardSlot, ...]:
@@ -141,7 +143,7 @@ def build_domain_functions(
 
     functions: list[ca.Function] = []
     keys: list[tuple[str, str]] = []
-    pieces: list[tuple[ca.Function, ca.Function]] = []
+    pieces: list[tuple[ca.Function, ca.Function, ca.Function]] = []
     for stance_leg in biped.leg_names:
         labelling = biped.labellings[stance_leg]
         for kind, domain in _KIND_DOMAIN.items():
@@ -151,15 +153,16 @@ def build_domain_functions(
             base = f"{biped.mjmodel_name}_{stance_leg}_{kind}"
             rhs, observe = _closed_loop(biped, controller, labelling, domain, x, inputs, base)
             core = _dopri_core(f"{base}_core", rhs, nx, 2 * n, inputs, list(names))
+            observation = ca.Function(
+                f"{base}_observe", [x, *inputs], list(observe), ["x", *names], OBSERVE_OUTPUTS
+            )
             functions += [
                 _step(f"{base}_step", core, rhs, nx, inputs, list(names)),
                 _integrate(f"{base}_integrate", core, rhs, nx, inputs, substeps, list(names)),
-                ca.Function(
-                    f"{base}_observe", [x, *inputs], list(observe), ["x", *names], OBSERVE_OUTPUTS
-                ),
+                observation,
             ]
             keys.append((stance_leg, kind))
-            pieces.append((rhs, core))
+            pieces.append((rhs, core, observation))
     library = f"{biped.mjmodel_name}_hybrid_{substeps}"
     compiled = CompiledFunction.bundle(functions, library, compile=compile)
     return {
@@ -171,6 +174,7 @@ def build_domain_functions(
             observe=compiled[3 * i + 2],
             rhs=pieces[i][0],
             core=pieces[i][1],
+            observation=pieces[i][2],
         )
         for i, key in enumerate(keys)
     }

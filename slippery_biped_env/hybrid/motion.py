@@ -69,8 +69,10 @@ class Motion:
         self.impact_loss = 0.0  # J, kinetic energy removed by impulses since reset
         self.fault: Fault | None = None
         self.starting = False  # a start is being decided (a start is a sample instant)
-        #: The ``observe`` function that holds its outputs at the current state, if one does
-        #: (set at the end of an advance, cleared by anything that changes the state).
+        #: The compiled function whose outputs named as ``observe``'s hold the observation at
+        #: the current state under the input held now, if one does: the domain's ``observe``,
+        #: or the sample chain that ended the advance (set at the end of an advance, cleared by
+        #: anything that changes the state or what the observation reads).
         self.observed: CompiledFunction | None = None
 
     def restart(self, q: np.ndarray, qd: np.ndarray, stance: str, time: float) -> None:

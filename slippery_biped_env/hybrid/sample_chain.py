@@ -11,7 +11,7 @@ one compiled call:
     chain(x, <domain inputs>, tol, time, end_time, next_sample, step_length, reference,
           residual, reference_p, reference_mu, reference_sigma, reference_mode)
         -> (intervals, x_after, time_after, guards_after, step_length_after,
-            reference_after, next_sample_after)
+            reference_after, next_sample_after, <the domain's observe outputs after them>)
 
 The first interval holds the input the simulator holds now (``reference + residual``, its
 sample taken already); every later one starts with a new sample. The chain plans the intervals
@@ -36,6 +36,10 @@ to the Python loop, which locates its event, shortens its step or decides the mo
 chain is tried again after it. The Python loop therefore remains the reference implementation and
 the path of every event; ``HybridSimulator(samples_per_call=None)`` uses it alone.
 
+The chain also returns what the domain's ``observe`` function gives at the state it leaves,
+under the input held there (the same function, so the same numbers). When a chain ends the
+control period, that is the observation the env reads next, without another call.
+
 Only the contact domains that last (sticking, slipping, double support) have chains; flight is
 left to the Python loop.
 """
@@ -49,7 +53,7 @@ import numpy as np
 
 from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.hybrid.arithmetic import SYMBOLIC
-from slippery_biped_env.hybrid.integrator import DomainFunctions
+from slippery_biped_env.hybrid.integrator import OBSERVE_OUTPUTS, DomainFunctions
 from slippery_biped_env.hybrid.sampling import STANCE_MODES, ReferenceTorque, SampleClock
 from slippery_biped_env.hybrid.stepping import (
     InputLoader,
@@ -106,6 +110,9 @@ class ChainRun:
     step_length: float
     reference: np.ndarray
     next_sample_s: float
+    #: The chain, whose outputs named as ``observe``'s hold the observation at ``state`` under
+    #: the input held there, until it is evaluated again.
+    observed: CompiledFunction
 
 
 class SampleChains:
@@ -201,6 +208,7 @@ class SampleChains:
             step_length=float(res.step_length_after[0]),
             reference=res.reference_after.copy(),
             next_sample_s=float(res.next_sample_after[0]),
+            observed=chain,
         )
 
 
@@ -224,7 +232,7 @@ def _chain(
 ) -> ca.Function:
     """The chain of one (stance leg, domain kind) (see the module docstring)."""
     ops = SYMBOLIC
-    rhs, core = functions.rhs, functions.core
+    rhs, core, observation = functions.rhs, functions.core, functions.observation
     names = [label for label in core.name_in() if label not in ("z", "h", "tol")]
     inputs = [ca.MX.sym(label, core.size1_in(core.index_in(label))) for label in names]
     nx = rhs.size1_in(0)
@@ -242,7 +250,10 @@ def _chain(
 
     def interval(values: list[ca.MX], first: bool) -> list[ca.MX]:
         """One sample interval: the running values after it (unchanged once not ``kept``)."""
-        x, time, next_sample, step_length, sample, kept, intervals, guards_kept, next_kept = values
+        x, time, next_sample, step_length, sample, kept, intervals, guards_kept, next_kept = values[
+            :9
+        ]
+        held_kept = values[9]  # (the input held in the last kept interval)
         live = ca.logic_and(kept, ca.logic_not(reached(time, end_time, ops)))
         length = clock.interval_end(next_sample, end_time, ops) - time
         h = ops.select(live, length, 0.0)
@@ -268,13 +279,17 @@ def _chain(
             kept, grown_step_length(step_length, length, error, max_substep, ops), step_length
         )
         sample = ops.select(kept, torque, sample)
+        held_kept = ops.select(kept, held, held_kept)
         next_kept = ops.select(kept, next_sample, next_kept)
         intervals = intervals + kept
         time = ops.select(kept, time + length, time)  # (as the stepper adds one step)
         due = clock.is_due(next_sample, time)
         next_sample = ops.select(ca.logic_and(kept, due), time + clock.period_s, next_sample)
         kept = ca.logic_and(kept, due)  # not due: the caller's interval ended before a sample
-        return [x, time, next_sample, step_length, sample, kept, intervals, guards_kept, next_kept]
+        return [
+            *(x, time, next_sample, step_length, sample, kept, intervals, guards_kept, next_kept),
+            held_kept,
+        ]
 
     # Running values of the loop (``kept``: 1 while every interval so far was kept).
     values = [
@@ -287,6 +302,7 @@ def _chain(
         ca.MX(0),
         ca.MX.zeros(core.size1_out(core.index_out("guards"))),
         extra["next_sample"],
+        inputs[held_index],
     ]
     values = interval(values, first=True)
     if slots > 1:
@@ -303,11 +319,14 @@ def _chain(
         for _ in range(slots - 1):
             live = ca.logic_and(values[5], ca.logic_not(reached(values[1], end_time, ops)))
             values = list(later(live, *values, *constants))
-    x, time, _, step_length, sample, _, intervals, guards_kept, next_kept = values
+    x, time, _, step_length, sample, _, intervals, guards_kept, next_kept, held_kept = values
+    arguments = list(inputs)
+    arguments[held_index] = held_kept
+    observed = observation(x, *arguments)  # (where it stopped, under the input held there)
     return ca.Function(
         f"{functions.stance_leg}_{functions.kind}_{name}",
         [x0, *inputs, tol, *extra.values()],
-        [intervals, x, time, guards_kept, step_length, sample, next_kept],
+        [intervals, x, time, guards_kept, step_length, sample, next_kept, *observed],
         ["x", *names, "tol", *extra],
-        list(_CHAIN_OUTPUTS),
+        [*_CHAIN_OUTPUTS, *OBSERVE_OUTPUTS],
     )

@@ -166,6 +166,7 @@ class HybridSimulator:
     @friction.setter
     def friction(self, field: FrictionField) -> None:
         self._motion.friction = field
+        self._motion.observed = None
 
     @property
     def time(self) -> float:

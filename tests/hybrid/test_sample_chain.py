@@ -57,6 +57,7 @@ def _run_both(sims: list[HybridSimulator], periods: int, amplitude: float, seed:
         assert np.abs(sims[0].q - sims[1].q).max() <= 1e-9
         assert np.abs(sims[0].qd - sims[1].qd).max() <= 1e-9
         assert sims[0].totals == pytest.approx(sims[1].totals, abs=1e-9)
+        _same_observation(sims)
         assert (results[0].fault is None) == (results[1].fault is None)
         if results[0].fault is not None:
             assert results[0].fault.reason == results[1].fault.reason
@@ -64,6 +65,18 @@ def _run_both(sims: list[HybridSimulator], periods: int, amplitude: float, seed:
     _same_events(sims)
     assert sims[1].sample_interval_counts["chain"] == 0
     return domains, chained
+
+
+#: What an observation holds (:class:`slippery_biped_env.hybrid.Observation`).
+_OBSERVED = ("torque", "reference_torque", "contact_forces", "guards", "qdd", "feet_acceleration")
+
+
+def _same_observation(sims: list[HybridSimulator]) -> None:
+    """The observation after the period: the chain's own outputs where a chain ended it, the
+    domain's ``observe`` evaluated again in the Python loop."""
+    chained, looped = (sim.observe() for sim in sims)
+    for name in _OBSERVED:
+        assert np.allclose(getattr(chained, name), getattr(looped, name), rtol=1e-9, atol=1e-9)
 
 
 def _same_events(sims: list[HybridSimulator]) -> None:
@@ -139,3 +152,24 @@ def test_the_chain_reproduces_the_loop_up_to_a_fault(monkeypatch):
     assert chained.shape == looped.shape
     assert np.abs(chained - looped).max() <= 1e-9
     assert taken > 0 and not_taken == 0
+
+
+def test_a_period_that_a_chain_ends_is_observed_from_the_chain_as_observe_would_see_it(amber):
+    """The env reads the observation after every period. Where a chain ended the period, its
+    outputs are that observation (no further call); they equal, bit for bit, what the domain's
+    ``observe`` gives at that state under the input held there. (Until the first impact the
+    periods end at sample instants, and the sample taken there is observed by ``observe``.)"""
+    (sim,) = _twins(amber, "sticky-0.30", 1.0, "pd")[:1]
+    from_chain = 0
+    for _ in range(150):
+        sim.advance(PERIOD_S, np.full(4, 0.5))
+        motion = sim._motion
+        if motion.observed is None or "chain" not in motion.observed.name:
+            continue
+        from_chain += 1
+        read = sim.observe()
+        motion.observed = None  # (now evaluated afresh)
+        evaluated = sim.observe()
+        for name in _OBSERVED:
+            assert np.array_equal(getattr(read, name), getattr(evaluated, name)), name
+    assert sum(1 for e in sim.events if e.is_impact) >= 2 and from_chain > 50
