@@ -32,6 +32,7 @@ from slippery_biped_env.gait.poincare import NoConsistentStart, ReturnMapFailed
 from slippery_biped_env.hybrid import FrictionField, PassiveController
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.sampling import SampleClock
+from slippery_biped_env.hybrid.validation import all_finite
 from slippery_biped_env.metrics import mcot_plus
 
 __all__ = ["FRICTION_DISTRIBUTIONS", "INFO_KEYS", "SlipperyBipedEnv"]
@@ -554,7 +555,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
             raise ValueError(f"the action must have shape (4,), not {action.shape}")
-        if not np.all(np.isfinite(action)):
+        if not all_finite(action):
             raise ValueError(f"the action must be finite, got {action.tolist()}")
         action = np.minimum(np.maximum(action, -1.0), 1.0)  # (np.clip costs 3x as much)
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit

@@ -26,6 +26,7 @@ from slippery_biped_env.hybrid.recording import TrajectoryRecorder
 from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS, ChainRun
 from slippery_biped_env.hybrid.stepping import reached
 from slippery_biped_env.hybrid.transitions import TransitionRules
+from slippery_biped_env.hybrid.validation import all_finite
 
 __all__ = ["SLIDE_PROBE_S", "AdvanceLoop"]
 
@@ -273,7 +274,7 @@ class AdvanceLoop:
             self.bindings.load(step, motion, motion.x, probe, domain)
             step.evaluate()
             res = step.res
-            if not (np.all(np.isfinite(res.x_next)) and res.error[0] <= 1.0):
+            if not (all_finite(res.x_next) and res.error[0] <= 1.0):
                 continue
             if not (res.guards > 0).all():
                 continue

@@ -29,8 +29,16 @@ __all__ = ["CompiledBindings", "reference_mode"]
 def reference_mode(stance_mode: Domain) -> tuple[str, float]:
     """The reference's view of the stance foot's contact mode: its name (sticking, also for the
     stick-like modes of double support; slipping; in the air) and sigma."""
+    return _REFERENCE_MODES[stance_mode]
+
+
+def _reference_mode(stance_mode: Domain) -> tuple[str, float]:
     mode = stance_mode.kind if stance_mode.kind in ("slip", "flight") else "stick"
     return mode, float(stance_mode.slip_direction or 1)
+
+
+#: :func:`reference_mode` of every domain (asked at every sample chain).
+_REFERENCE_MODES = {domain: _reference_mode(domain) for domain in Domain}
 
 
 class CompiledBindings:

@@ -37,6 +37,7 @@ import numpy as np
 from slippery_biped_env.hybrid.contact import contact_impulse
 from slippery_biped_env.hybrid.domains import Domain
 from slippery_biped_env.hybrid.events import Verdict
+from slippery_biped_env.hybrid.validation import all_finite
 
 __all__ = [
     "GROUND_TOL",
@@ -190,7 +191,7 @@ def _choose(
             else:
                 redundant = True
             continue
-        if not (np.all(np.isfinite(outcome.forces)) and np.all(np.isfinite(outcome.accelerations))):
+        if not (all_finite(outcome.forces) and all_finite(outcome.accelerations)):
             continue
         if not all(
             _foot_consistent(

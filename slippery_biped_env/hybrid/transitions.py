@@ -55,6 +55,7 @@ from slippery_biped_env.hybrid.motion import Motion
 from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.state import Observation
 from slippery_biped_env.hybrid.stepping import EventStepper
+from slippery_biped_env.hybrid.validation import all_finite
 
 __all__ = ["Snapshot", "TransitionRules", "domain_of"]
 
@@ -169,7 +170,7 @@ class TransitionRules:
             )
             observation = self.bindings.observe(motion, domain, motion.held)
             painleve = observation.guards[PAINLEVE_GUARD]
-            if not np.all(np.isfinite(observation.qdd)) or painleve <= 0:
+            if not all_finite(observation.qdd) or painleve <= 0:
                 mu = motion.mu
                 self._restore(previous)  # the entry did not happen
                 if (fault := self.check_finite(observation)) is not None:
@@ -337,7 +338,7 @@ class TransitionRules:
         assert self.sample_clock is not None
         motion = self.motion
         reference = self.bindings.reference_torque(motion, stance_mode)
-        if not np.all(np.isfinite(reference)):
+        if not all_finite(reference):
             return self.fault("non_finite", f"the sampled reference torque is {reference.tolist()}")
         motion.reference_sample = reference
         motion.held = reference + motion.held_per_motor[self.bindings.actuator_order(motion.stance)]
@@ -364,7 +365,7 @@ class TransitionRules:
             other_on_ground=before is not Domain.FLIGHT or abs(other.position[1]) <= GROUND_TOL,
         )
         if isinstance(outcome, Verdict):
-            if not np.all(np.isfinite(qd)):
+            if not all_finite(qd):
                 return self.fault(
                     "non_finite", f"the impact of the {landing_leg} foot is not finite"
                 )
@@ -523,7 +524,7 @@ class TransitionRules:
             return
         matrix = np.array(rows)
         _, qd_plus, _ = contact_impulse(terms.mass_matrix, matrix, matrix.T, motion.qd)
-        if np.all(np.isfinite(qd_plus)):  # (rows of two point feet are independent)
+        if all_finite(qd_plus):  # (rows of two point feet are independent)
             kinetic_before = self.kinetic_energy()
             motion.x[motion.n : 2 * motion.n] = qd_plus
             # an inelastic impulse like any other: what it removes is booked as impact loss
@@ -551,7 +552,7 @@ class TransitionRules:
     def check_finite(self, observation: Observation) -> Fault | None:
         """A fault if torques, forces or accelerations are NaN or infinite."""
         values = (observation.torque, observation.contact_forces, observation.qdd)
-        if all(np.all(np.isfinite(v)) for v in values):
+        if all(all_finite(v) for v in values):
             return None
         return self.fault("non_finite", f"non-finite torque or acceleration: {observation}")
 
@@ -633,7 +634,7 @@ class TransitionRules:
         if mu_by_leg is None:
             mu_by_leg = dict(zip(legs, motion.contacts.mu.tolist(), strict=True))
         grounded = [leg for leg in legs if abs(terms.feet[leg].position[1]) <= GROUND_TOL]
-        if not grounded or not np.all(np.isfinite(motion.x)):
+        if not grounded or not all_finite(motion.x):
             return {}
         mu = [float(mu_by_leg[leg]) for leg in grounded]
         jacobians = [np.asarray(terms.feet[leg].jacobian) for leg in grounded]

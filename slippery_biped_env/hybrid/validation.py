@@ -11,7 +11,14 @@ from collections.abc import Collection
 
 import numpy as np
 
-__all__ = ["check_held", "check_parameters", "check_settings", "check_state"]
+__all__ = ["all_finite", "check_held", "check_parameters", "check_settings", "check_state"]
+
+
+def all_finite(values: np.ndarray) -> bool:
+    """Whether every entry of the array is finite: ``np.isfinite(values).all()`` without the
+    reduction's set-up, which costs several microseconds on the small arrays checked at every
+    control period and sample."""
+    return all(map(math.isfinite, values.ravel().tolist()))
 
 
 def check_settings(
@@ -44,7 +51,7 @@ def check_state(
     for name, value in (("q", q), ("qd", qd)):
         if value.shape != (n,):
             raise ValueError(f"{name} must have shape ({n},), not {value.shape}")
-        if not np.all(np.isfinite(value)):
+        if not all_finite(value):
             raise ValueError(f"{name} must be finite, got {value.tolist()}")
     if stance_leg not in legs:
         raise ValueError(f"unknown stance leg {stance_leg!r}: one of {tuple(legs)}")
@@ -58,7 +65,7 @@ def check_held(held_input: np.ndarray | None, m: int) -> np.ndarray:
     held = np.asarray(held_input, dtype=float)
     if held.shape != (m,):
         raise ValueError(f"the held input must have shape ({m},), not {held.shape}")
-    if not np.all(np.isfinite(held)):
+    if not all_finite(held):
         raise ValueError(f"the held input must be finite, got {held.tolist()}")
     return held
 
@@ -68,6 +75,6 @@ def check_parameters(values: np.ndarray, count: int) -> np.ndarray:
     values = np.asarray(values, dtype=float).ravel()
     if values.size != count:
         raise ValueError(f"the controller takes {count} parameters, got {values.size}")
-    if not np.all(np.isfinite(values)):
+    if not all_finite(values):
         raise ValueError("controller parameters must be finite")
     return values
