@@ -10,6 +10,11 @@ Targets: ``SlipperyBiped-v2`` on the exact backend at least 3x, on dry ground an
 on MuJoCo at least 0.5x (its backend runs Python once per sample interval: contacts, modes,
 the sampled controller and the work integrals).
 
+A batched row steps ``BATCH`` robots as one Gymnasium ``VectorEnv`` (``gym.make_vec`` with
+``vectorization_mode="vector_entry_point"``, in this process) and gives their simulated seconds
+in all (target: at least 6x Walker2d at N = 16); beside it, the compiled floor per robot, since
+every robot's sample chain is its own call.
+
 A second line runs the env on ice (``friction=0.05``), where the reference ends up standing in
 double support (both feet on the ground, the two-contact Coulomb problem solved at every stage),
 so double-support stepping is reported beside single support; a third on dry ground
@@ -64,6 +69,27 @@ def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tupl
     elapsed = time.perf_counter() - start
     env.close()
     return steps * dt / elapsed, episodes
+
+
+#: Robots of the batched row.
+BATCH = 16
+
+
+def batched_rate(env_id: str, wall_budget_s: float, num_envs: int) -> tuple[float, int]:
+    """(simulated s per wall s of all ``num_envs`` robots together, episodes) of the batched
+    VectorEnv, with zero residual actions, over about ``wall_budget_s``."""
+    envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    envs.reset(seed=0)
+    dt = envs.unwrapped.envs[0].unwrapped.control_period
+    zero = np.zeros(envs.action_space.shape)
+    steps, episodes, start = 0, num_envs, time.perf_counter()
+    while time.perf_counter() - start < wall_budget_s:
+        _, _, terminated, truncated, _ = envs.step(zero)  # (same-step autoreset)
+        steps += 1
+        episodes += int(np.sum(terminated | truncated))
+    elapsed = time.perf_counter() - start
+    envs.close()
+    return steps * num_envs * dt / elapsed, episodes
 
 
 def compiled_floor(wall_budget_s: float = 2.0) -> float:
@@ -159,6 +185,9 @@ def main() -> None:
         ):
             value, episodes = rate(env_id, args.seconds, zero_action=True, **kwargs)
             rows.append((f"{env_id} ({label})", value, episodes))
+    value, episodes = batched_rate(LATEST_ENV_ID, args.seconds, BATCH)
+    batched_label = f"{LATEST_ENV_ID} batched, N = {BATCH} (all robots)"
+    rows.append((batched_label, value, episodes))
     walker, walker_episodes = rate("Walker2d-v5", args.seconds, zero_action=False)
     rows.append(("Walker2d-v5 (random actions)", walker, walker_episodes))
     for name, value, episodes in rows:
@@ -166,7 +195,8 @@ def main() -> None:
     floor = compiled_floor()
     print(
         f"{'compiled floor of ' + LATEST_ENV_ID + ' (its sample chain alone)':52s} "
-        f"{floor:7.1f} sim-s/s, {floor / walker:.2f}x Walker2d"
+        f"{floor:7.1f} sim-s/s, {floor / walker:.2f}x Walker2d; the batched row's floor is the"
+        " same per robot, since each robot's chain is a call of its own"
     )
 
 

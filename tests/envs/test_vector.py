@@ -97,3 +97,35 @@ def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="seed needs 2 entries"):
         envs.reset(seed=[1, 2, 3])
     envs.close()
+
+
+def _same_infos(a: dict, b: dict) -> None:
+    assert list(a) == list(b)
+    for key in a:
+        if isinstance(a[key], dict):
+            _same_infos(a[key], b[key])
+            continue
+        assert type(a[key]) is type(b[key]) and a[key].dtype == b[key].dtype, key
+        assert a[key].shape == b[key].shape, key
+        for x, y in zip(a[key], b[key], strict=True):
+            assert repr(x) == repr(y), key
+
+
+def test_the_merged_infos_are_gymnasium_s_own_through_an_autoreset():
+    """``add_info`` replaces Gymnasium's ``_add_info`` for speed; on this env's infos, with a
+    robot that has just restarted (``final_obs``, ``final_info``) among others that have not,
+    both give the same keys, masks, dtypes and values."""
+    envs = SlipperyBipedVectorEnv(N, max_episode_steps=1000, **KWARGS)
+    envs.reset(seed=SEED)
+    for step in range(60):
+        *_, infos = envs.step_envs(_actions(step))
+        if any("final_info" in info for info in infos):
+            break
+    assert any("final_info" in info for info in infos) and not all(
+        "final_info" in info for info in infos
+    )
+    theirs: dict = {}
+    for i, info in enumerate(infos):
+        theirs = gym.vector.VectorEnv._add_info(envs, theirs, info, i)
+    _same_infos(envs._merged(infos), theirs)
+    envs.close()
