@@ -94,8 +94,10 @@ class Args:
     RL refines the rest: every actor update also minimises bc_weight x the mean squared error
     between the policy's deterministic action and the expert's residual, on demonstrations drawn
     once at --bc-friction (agents.regulariser; TensorBoard: regulariser/bc_mse); 0: off"""
-    bc_expert: Literal["io"] = "io"
-    """the demonstrator of --bc-weight: this reference controller acting through the env's own"""
+    bc_expert: Literal["io", "pd"] = "io"
+    """the demonstrator of --bc-weight: this reference controller acting through the env's own
+    ('pd' over the env's PD reference is a zero residual: it holds the reference's own walking
+    at low friction, where a fine-tuned gait loses it)"""
     bc_friction: tuple[float, float] = (0.05, 0.12)
     """the friction range of --bc-weight's demonstrations (low high): the edge to keep"""
     bc_demonstrations: int = 20_000

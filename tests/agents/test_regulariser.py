@@ -123,3 +123,13 @@ def test_the_loss_is_zero_on_the_policys_own_actions_and_positive_otherwise(demo
     assert BehaviourCloningTerm(model, itself, 1.0).loss().item() == pytest.approx(0.0, abs=1e-12)
     assert BehaviourCloningTerm(model, demonstrations, 1.0).loss().item() > 1e-4
     venv.close()
+
+
+def test_the_pd_expert_over_the_pd_reference_holds_the_reference_itself():
+    """``--bc-expert pd`` on a PD-reference env clones a zero residual: the term pulls the
+    policy towards the reference's own actions at low friction, where it walks."""
+    kwargs = {"friction": (0.06, 0.09), "action_mode": "residual", "reference_controller": "pd"}
+    zero = expert_rollouts(LATEST_ENV_ID, kwargs, "pd", 50, seed=3, progress_bar=False)
+    assert zero.actions.shape == (50, 4) and not zero.actions.any()
+    config = train.resolve(train.Args(bc_weight=0.5, bc_expert="pd"))["regulariser"]
+    assert config["expert"] == "pd"
