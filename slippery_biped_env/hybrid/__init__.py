@@ -13,7 +13,7 @@ from slippery_biped_env.hybrid.controller import (
     JointPD,
     PassiveController,
 )
-from slippery_biped_env.hybrid.domains import PAPER_EDGES, Domain, edge_name
+from slippery_biped_env.hybrid.domains import PAPER_EDGES, Domain, FootMode, FootModes, edge_name
 from slippery_biped_env.hybrid.events import FAULT_REASONS, AdvanceResult, Event, Fault
 from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot
 from slippery_biped_env.hybrid.sampling import ReferenceTorque, SampleClock
@@ -37,6 +37,8 @@ __all__ = [
     "Domain",
     "Event",
     "Fault",
+    "FootMode",
+    "FootModes",
     "FrictionField",
     "Guard",
     "GuardSlot",

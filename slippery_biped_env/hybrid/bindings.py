@@ -15,7 +15,7 @@ import numpy as np
 
 from slippery_biped_env.dynamics import BipedDynamics, CompiledFunction
 from slippery_biped_env.hybrid.controller import Controller, PassiveController
-from slippery_biped_env.hybrid.domains import Domain, FootModes
+from slippery_biped_env.hybrid.domains import Domain, FootMode, FootModes
 from slippery_biped_env.hybrid.foot_contacts import FAR
 from slippery_biped_env.hybrid.integrator import DomainFunctions, build_domain_functions
 from slippery_biped_env.hybrid.motion import Motion
@@ -26,19 +26,14 @@ from slippery_biped_env.hybrid.state import Observation
 __all__ = ["CompiledBindings", "reference_mode"]
 
 
-def reference_mode(stance_mode: Domain) -> tuple[str, float]:
-    """The reference's view of the stance foot's contact mode: its name (sticking, also for the
-    stick-like modes of double support; slipping; in the air) and sigma."""
+def reference_mode(stance_mode: FootMode) -> tuple[str, float]:
+    """The reference's view of the stance foot's contact mode: its name (sticking, slipping or
+    in the air) and sigma (1 where the foot does not slip)."""
     return _REFERENCE_MODES[stance_mode]
 
 
-def _reference_mode(stance_mode: Domain) -> tuple[str, float]:
-    mode = stance_mode.kind if stance_mode.kind in ("slip", "flight") else "stick"
-    return mode, float(stance_mode.slip_direction or 1)
-
-
-#: :func:`reference_mode` of every domain (asked at every sample chain).
-_REFERENCE_MODES = {domain: _reference_mode(domain) for domain in Domain}
+#: :func:`reference_mode` of every mode (asked at every sample chain).
+_REFERENCE_MODES = {mode: (mode.kind, float(mode.slip_direction or 1)) for mode in FootMode}
 
 
 class CompiledBindings:
@@ -144,8 +139,8 @@ class CompiledBindings:
         if domain is Domain.DOUBLE:
             modes = contacts.modes if modes is None else modes
             arg.mu[:] = contacts.mu
-            arg.contact[:] = [mode is not Domain.FLIGHT for mode in modes]
-            arg.stick[:] = [mode is Domain.STICK for mode in modes]
+            arg.contact[:] = [mode is not FootMode.FLIGHT for mode in modes]
+            arg.stick[:] = [mode is FootMode.STICK for mode in modes]
             arg.sigma[:] = [mode.slip_direction for mode in modes]
             current = modes == contacts.modes and motion.domain is Domain.DOUBLE
             arg.x_b[:] = contacts.boundaries if current else [m.slip_direction * FAR for m in modes]
@@ -207,7 +202,7 @@ class CompiledBindings:
             feet_acceleration=res.feet_acceleration.reshape(2, 2).copy(),
         )
 
-    def reference_torque(self, motion: Motion, stance_mode: Domain) -> np.ndarray:
+    def reference_torque(self, motion: Motion, stance_mode: FootMode) -> np.ndarray:
         """A sampled controller's torque at the current state (stance order, N m, unsaturated),
         with the stance foot in ``stance_mode``."""
         assert self.reference is not None

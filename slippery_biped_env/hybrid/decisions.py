@@ -6,7 +6,7 @@ next. These functions make that decision and return it, or return a :class:`Verd
 fault, without side effects, so each rule is testable on its own and the simulator only carries
 out what was decided.
 
-A foot's *mode* is a :class:`~.domains.Domain`: ``STICK``, ``SLIP_FORWARD``/``SLIP_BACKWARD``, or
+A foot's *mode* is a :class:`~.domains.FootMode`: ``STICK``, ``SLIP_FORWARD``/``SLIP_BACKWARD``, or
 ``FLIGHT`` for a foot off the ground. Modes come in pairs, (stance foot, other foot).
 
 Force level (:func:`choose_contact_modes`): every candidate pair of modes is solved for its contact
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from slippery_biped_env.hybrid.contact import contact_impulse
-from slippery_biped_env.hybrid.domains import Domain
+from slippery_biped_env.hybrid.domains import FootMode, FootModes
 from slippery_biped_env.hybrid.events import Verdict
 from slippery_biped_env.hybrid.validation import all_finite
 
@@ -54,7 +54,7 @@ __all__ = [
 #: or at rest along it.
 GROUND_TOL = 1e-9
 
-_SLIPS = (Domain.SLIP_FORWARD, Domain.SLIP_BACKWARD)
+_SLIPS = (FootMode.SLIP_FORWARD, FootMode.SLIP_BACKWARD)
 #: Two impact outcomes whose post-impact velocities agree to this (each entry, rad/s or m/s)
 #: are one outcome.
 _SAME_VELOCITY = 1e-12
@@ -76,7 +76,7 @@ class ContactOutcome:
     each candidate, and then the candidates need not form one complementarity problem.
     """
 
-    modes: tuple[Domain, Domain]
+    modes: FootModes
     forces: np.ndarray
     accelerations: np.ndarray
     painleve: float
@@ -90,17 +90,17 @@ def is_grazing(normal_velocity: float) -> bool:
 
 def candidate_modes(
     on_ground: tuple[bool, bool], tangential_velocity: tuple[float, float]
-) -> list[tuple[Domain, Domain]]:
+) -> list[FootModes]:
     """Every pair of modes a pair of feet may take: a grounded foot at rest may stick, slip
     either way or lift; a sliding one may keep sliding (in its direction) or lift."""
-    per_foot: list[tuple[Domain, ...]] = []
+    per_foot: list[tuple[FootMode, ...]] = []
     for grounded, velocity in zip(on_ground, tangential_velocity, strict=True):
         if not grounded:
-            per_foot.append((Domain.FLIGHT,))
+            per_foot.append((FootMode.FLIGHT,))
         elif abs(velocity) <= GROUND_TOL:
-            per_foot.append((Domain.STICK, *_SLIPS, Domain.FLIGHT))
+            per_foot.append((FootMode.STICK, *_SLIPS, FootMode.FLIGHT))
         else:
-            per_foot.append((Domain.slip(int(np.sign(velocity))), Domain.FLIGHT))
+            per_foot.append((FootMode.slip(int(np.sign(velocity))), FootMode.FLIGHT))
     return [(first, second) for first, second in itertools.product(*per_foot)]
 
 
@@ -110,7 +110,7 @@ _BOUNDARY_CONE, _BOUNDARY_ACCELERATION = 1e-9, 1e-9
 
 
 def _foot_consistent(
-    mode: Domain,
+    mode: FootMode,
     grounded: bool,
     at_rest: bool,
     mu: float,
@@ -119,10 +119,10 @@ def _foot_consistent(
     *,
     on_boundary: bool = False,
 ) -> bool:
-    if mode is Domain.FLIGHT:
+    if mode is FootMode.FLIGHT:
         return not grounded or acceleration[1] > 0
     force_x, force_z = force
-    if mode is Domain.STICK:  # a resting foot sticks only strictly inside the cone
+    if mode is FootMode.STICK:  # a resting foot sticks only strictly inside the cone
         if on_boundary:
             return force_z > 0 and abs(force_x) <= mu * force_z * (1 + _BOUNDARY_CONE)
         return force_z > 0 and abs(force_x) < mu * force_z
@@ -133,12 +133,12 @@ def _foot_consistent(
 
 
 def choose_contact_modes(
-    solve: Callable[[tuple[Domain, Domain]], ContactOutcome],
+    solve: Callable[[FootModes], ContactOutcome],
     on_ground: tuple[bool, bool],
     tangential_velocity: tuple[float, float],
     mu: tuple[float, float],
-    forced: dict[int, Domain] | None = None,
-) -> tuple[Domain, Domain] | Verdict:
+    forced: dict[int, FootMode] | None = None,
+) -> FootModes | Verdict:
     """The unique consistent pair of modes at the current state, or why there is none.
 
     ``solve(modes)`` returns the contact problem's solution in those modes. ``forced`` fixes the
@@ -166,14 +166,14 @@ def choose_contact_modes(
 
 
 def _choose(
-    solve: Callable[[tuple[Domain, Domain]], ContactOutcome],
+    solve: Callable[[FootModes], ContactOutcome],
     on_ground: tuple[bool, bool],
     tangential_velocity: tuple[float, float],
     mu: tuple[float, float],
-    forced: dict[int, Domain] | None,
+    forced: dict[int, FootMode] | None,
     *,
     on_boundary: bool,
-) -> tuple[Domain, Domain] | Verdict:
+) -> FootModes | Verdict:
     at_rest = tuple(abs(v) <= GROUND_TOL for v in tangential_velocity)
     forced = forced or {}
     free = [i for i in range(2) if i not in forced and on_ground[i]]
@@ -206,8 +206,8 @@ def _choose(
             if i not in forced
         ):
             continue
-        if all(modes[i] is (Domain.STICK if at_rest[i] else modes[i]) for i in free) and all(
-            modes[i] is not Domain.FLIGHT for i in free
+        if all(modes[i] is (FootMode.STICK if at_rest[i] else modes[i]) for i in free) and all(
+            modes[i] is not FootMode.FLIGHT for i in free
         ):
             return modes  # every grounded foot stays, every resting one sticks: static friction
         consistent.append(modes)
@@ -245,7 +245,7 @@ class ImpactOutcome:
     """A consistent impact: the feet's modes just after it (``FLIGHT``: the other foot separates),
     the impulses (2, 2) in N s per foot (landing foot first) and the post-impact velocity."""
 
-    modes: tuple[Domain, Domain]
+    modes: FootModes
     impulses: np.ndarray
     qd_plus: np.ndarray
 
@@ -270,18 +270,21 @@ def choose_impact(
     below discards every sliding landing whatever it gives, so those are not solved (on dry
     ground, a third of the candidates).
     """
-    landing_modes = (Domain.STICK, *_SLIPS)
-    other_modes = (Domain.FLIGHT, Domain.STICK, *_SLIPS) if other_on_ground else (Domain.FLIGHT,)
+    landing_modes = (FootMode.STICK, *_SLIPS)
+    other_modes = (
+        (FootMode.FLIGHT, FootMode.STICK, *_SLIPS) if other_on_ground else (FootMode.FLIGHT,)
+    )
     consistent: list[ImpactOutcome] = []
     singular, redundant = [], False
     for modes in itertools.product(landing_modes, other_modes):
-        if consistent and consistent[0].modes[0] is Domain.STICK and modes[0] is not Domain.STICK:
+        sticking_found = bool(consistent) and consistent[0].modes[0] is FootMode.STICK
+        if sticking_found and modes[0] is not FootMode.STICK:
             break  # (the sticking landings come first: see above)
         rows, directions = [], []
         owners: list[tuple[int, int | None]] = []
         for foot, mode in enumerate(modes):
             jac_x, jac_z = jacobians[foot]
-            if mode is Domain.STICK:
+            if mode is FootMode.STICK:
                 rows += [jac_x, jac_z]
                 directions += [jac_x, jac_z]
                 owners += [(foot, 0), (foot, 1)]
@@ -312,7 +315,7 @@ def choose_impact(
         ):
             consistent.append(ImpactOutcome(modes, impulses, qd_plus))
     if len(consistent) > 1:  # the paper's rule: the sticking impact when its impulse is admissible
-        sticking = [c for c in consistent if c.modes[0] is Domain.STICK]
+        sticking = [c for c in consistent if c.modes[0] is FootMode.STICK]
         consistent = sticking if sticking else consistent
     if len(consistent) == 1:
         return consistent[0]
@@ -331,7 +334,7 @@ def choose_impact(
 
 
 def _impact_consistent(
-    modes: tuple[Domain, Domain],
+    modes: FootModes,
     impulses: np.ndarray,
     jacobians: Sequence[np.ndarray],
     qd_plus: np.ndarray,
@@ -341,13 +344,13 @@ def _impact_consistent(
     for foot, mode in enumerate(modes):
         impulse_x, impulse_z = impulses[foot]
         velocity_x, velocity_z = jacobians[foot] @ qd_plus
-        if mode is Domain.FLIGHT:  # separating from the ground, or already in the air
+        if mode is FootMode.FLIGHT:  # separating from the ground, or already in the air
             if other_on_ground and velocity_z < -GROUND_TOL:
                 return False
             continue
         elif impulse_z < 0:
             return False
-        elif mode is Domain.STICK:
+        elif mode is FootMode.STICK:
             if abs(impulse_x) > mu[foot] * impulse_z:
                 return False
         elif not mode.slip_direction * velocity_x > 0:

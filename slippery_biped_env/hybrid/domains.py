@@ -12,17 +12,62 @@ vertex ``d`` followed by the mode of the stance foot and of the other foot, for 
 (stance foot sticking, the other slipping). Its edges name both ends: a two-contact impact
 ``I:s->d00``, a mode change of one foot ``d00->d0s``, a lift-off back to single support
 ``d0s->s`` (the foot left on the ground becomes the stance foot).
+
+Two types keep the two ideas apart: a :class:`FootMode` is what one foot does (sticks, slips
+forward or backward, is in the air); a :class:`Domain` is the vertex the whole robot is in, one
+of the single-support domains (named after the stance foot's mode, :meth:`Domain.of_stance`) or
+double support. A pair of modes (:data:`FootModes`, stance foot first) says what both feet do.
 """
 
 from __future__ import annotations
 
 from enum import Enum
 
-__all__ = ["PAPER_EDGES", "Domain", "FootModes", "edge_name", "vertex"]
+__all__ = ["PAPER_EDGES", "Domain", "FootMode", "FootModes", "edge_name", "vertex"]
+
+#: The vertex label of each kind in the paper's graph (``f`` flight, ``d`` double support).
+_VERTICES = {"stick": "0", "slip": "s", "flight": "f", "double": "d"}
+
+
+class FootMode(Enum):
+    """What one foot does: sticks, slips (forward or backward along x), or is in the air."""
+
+    STICK = "stick"
+    SLIP_FORWARD = "slip_forward"
+    SLIP_BACKWARD = "slip_backward"
+    FLIGHT = "flight"
+
+    def __init__(self, value: str):
+        # Fixed per member, read in the simulator's loop: computed once here.
+        self._kind = value.split("_")[0]
+        self._sigma = {"slip_forward": 1, "slip_backward": -1}.get(value, 0)
+
+    @property
+    def kind(self) -> str:
+        """``"stick"``, ``"slip"`` or ``"flight"``: the name the env reports."""
+        return self._kind
+
+    @property
+    def slip_direction(self) -> int:
+        """sigma = sgn(slip velocity): +1 forward, -1 backward, 0 when not slipping."""
+        return self._sigma
+
+    @property
+    def vertex(self) -> str:
+        """The mode's label in the paper's graph: ``0``, ``s`` (``f`` in the air)."""
+        return _VERTICES[self._kind]
+
+    @classmethod
+    def slip(cls, direction: int) -> FootMode:
+        """The slipping mode for slip direction sigma (+1 or -1)."""
+        if direction not in (1, -1):
+            raise ValueError(f"slip direction must be +1 or -1, not {direction!r}")
+        return cls.SLIP_FORWARD if direction > 0 else cls.SLIP_BACKWARD
 
 
 class Domain(Enum):
-    """What the stance foot does: sticks, slips (forward or backward along x), or is airborne."""
+    """The robot's contact domain: single support with the stance foot sticking, slipping
+    (forward or backward along x) or in the air (flight: both feet up), or double support."""
 
     STICK = "stick"
     SLIP_FORWARD = "slip_forward"
@@ -49,22 +94,37 @@ class Domain(Enum):
     def vertex(self) -> str:
         """The vertex label in the paper's graph: ``0``, ``s`` (``f`` for flight, ``d`` for double
         support, which :func:`vertex` completes with the feet's modes)."""
-        return {"stick": "0", "slip": "s", "flight": "f", "double": "d"}[self._kind]
+        return _VERTICES[self._kind]
+
+    @property
+    def stance_mode(self) -> FootMode:
+        """The stance foot's mode in this single-support domain (not defined for DOUBLE)."""
+        if self is Domain.DOUBLE:
+            raise ValueError("double support has a mode per foot, not one stance mode")
+        return _STANCE_MODES[self]
+
+    @classmethod
+    def of_stance(cls, mode: FootMode) -> Domain:
+        """The single-support domain with the stance foot in ``mode``."""
+        return _DOMAINS[mode]
 
     @classmethod
     def slip(cls, direction: int) -> Domain:
         """The slip domain for slip direction sigma (+1 or -1)."""
-        if direction not in (1, -1):
-            raise ValueError(f"slip direction must be +1 or -1, not {direction!r}")
-        return cls.SLIP_FORWARD if direction > 0 else cls.SLIP_BACKWARD
+        return _DOMAINS[FootMode.slip(direction)]
+
+
+#: The single-support domain of each stance-foot mode, and back.
+_DOMAINS = {mode: Domain(mode.value) for mode in FootMode}
+_STANCE_MODES = {domain: mode for mode, domain in _DOMAINS.items()}
 
 
 #: The seven edges of the paper's hybrid graph.
 PAPER_EDGES = ("0->s", "s->0", "s->s", "I:0->0", "I:0->s", "I:s->0", "I:s->s")
 
 
-#: Per-foot modes in double support: (stance foot, other foot), each STICK or a slip domain.
-FootModes = tuple[Domain, Domain]
+#: What both feet do: (stance foot, other foot).
+FootModes = tuple[FootMode, FootMode]
 
 
 def vertex(domain: Domain, modes: FootModes | None = None) -> str:

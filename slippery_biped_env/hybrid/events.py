@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from slippery_biped_env.hybrid.domains import Domain
+from slippery_biped_env.hybrid.domains import Domain, FootModes
 
 __all__ = ["FAULT_REASONS", "AdvanceResult", "Event", "Fault", "Verdict"]
 
@@ -66,9 +66,10 @@ class Event:
     #: last reset), so that per-step figures end exactly at the step's impact.
     totals: dict[str, float] = field(default_factory=dict)
     #: What each foot did before and does after the event, (stance foot, other foot) by the
-    #: labels of ``stance_before`` and ``stance_after``: STICK, a slip domain or FLIGHT (off).
-    modes_before: tuple[Domain, Domain] | None = None
-    modes_after: tuple[Domain, Domain] | None = None
+    #: labels of ``stance_before`` and ``stance_after``: FootModes, STICK, a slipping mode or
+    #: FLIGHT (off).
+    modes_before: FootModes | None = None
+    modes_after: FootModes | None = None
 
     @property
     def is_impact(self) -> bool:

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from slippery_biped_env.hybrid.domains import Domain, FootModes
+from slippery_biped_env.hybrid.domains import Domain, FootMode, FootModes
 from slippery_biped_env.hybrid.terrain import FrictionField
 
 __all__ = ["FAR", "FootContacts"]
 
 FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
-_AIRBORNE: FootModes = (Domain.FLIGHT, Domain.FLIGHT)
+_AIRBORNE: FootModes = (FootMode.FLIGHT, FootMode.FLIGHT)
 
 
 class FootContacts:
@@ -27,7 +27,7 @@ class FootContacts:
 
     def __init__(self, default_mu: float):
         #: Each foot's mode in double support; in single support only foot 0's is meaningful.
-        self.modes: FootModes = (Domain.STICK, Domain.FLIGHT)
+        self.modes: FootModes = (FootMode.STICK, FootMode.FLIGHT)
         #: The friction coefficient under each foot (ahead of it, if it slides).
         self.mu = np.full(2, default_mu)
         #: Each sliding foot's next friction-patch boundary in its slip direction (m), else FAR.
@@ -35,18 +35,18 @@ class FootContacts:
 
     def restart(self, default_mu: float) -> None:
         """Both feet on ground of ``default_mu``, no boundary ahead, the stance foot sticking."""
-        self.modes = (Domain.STICK, Domain.FLIGHT)
+        self.modes = (FootMode.STICK, FootMode.FLIGHT)
         self.mu[:] = default_mu
         self.boundaries[:] = FAR
 
     def of(self, domain: Domain) -> FootModes:
-        """What each foot does in ``domain``: ``STICK``, a slip domain, or ``FLIGHT`` (off the
+        """What each foot does in ``domain``: ``STICK``, a slipping mode, or ``FLIGHT`` (off the
         ground)."""
         if domain is Domain.DOUBLE:
             return self.modes
         if domain is Domain.FLIGHT:
             return _AIRBORNE
-        return (domain, Domain.FLIGHT)
+        return (domain.stance_mode, FootMode.FLIGHT)
 
     def swap(self) -> None:
         """The other foot becomes the stance foot (the legs are relabelled)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from slippery_biped_env.hybrid.domains import FootMode
 from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.motion import Motion
 from slippery_biped_env.hybrid.state import SimulatorState
@@ -67,7 +68,8 @@ def restore_state(
     motion.held_per_motor = state.held_per_motor.copy()
     motion.next_sample_s = state.next_sample_s
     motion.stance, motion.domain = state.stance_leg, state.domain
-    contacts.modes = state.modes
+    # (by value: a state saved before modes were FootModes holds Domains of the same names)
+    contacts.modes = (FootMode(state.modes[0].value), FootMode(state.modes[1].value))
     contacts.mu, contacts.boundaries = state.mu_feet.copy(), state.boundaries.copy()
     motion.impact_loss, motion.friction = state.impact_loss, state.friction
     motion.fault = state.fault

@@ -195,8 +195,8 @@ class HybridSimulator:
 
     @property
     def foot_modes(self) -> FootModes:
-        """What each foot does, (stance foot, other foot): ``STICK``, a slip domain, or ``FLIGHT``
-        for a foot off the ground."""
+        """What each foot does, (stance foot, other foot): a :class:`.FootMode`, ``STICK``,
+        ``SLIP_FORWARD``, ``SLIP_BACKWARD`` or ``FLIGHT`` for a foot off the ground."""
         return self._motion.foot_modes
 
     @property

@@ -11,8 +11,8 @@ wrong; a start that the physics cannot continue is a fault, reported and kept.
 from __future__ import annotations
 
 from slippery_biped_env.hybrid.decisions import GROUND_TOL
-from slippery_biped_env.hybrid.domains import Domain
-from slippery_biped_env.hybrid.transitions import TransitionRules, domain_of
+from slippery_biped_env.hybrid.domains import Domain, FootMode
+from slippery_biped_env.hybrid.transitions import TransitionRules, mode_of
 
 __all__ = ["start", "start_at_touchdown"]
 
@@ -28,7 +28,7 @@ def start(rules: TransitionRules, *, flight: bool, sampled: bool) -> None:
         if min(stance.position[1], swing.position[1]) <= 0:
             raise ValueError("a flight start needs both feet above the ground")
         motion.domain = Domain.FLIGHT
-        if not sampled or rules.sample(Domain.FLIGHT) is None:
+        if not sampled or rules.sample(FootMode.FLIGHT) is None:
             rules.refresh_guards()
         return
     if abs(stance.position[1]) > GROUND_TOL or abs(stance.velocity[1]) > GROUND_TOL:
@@ -40,18 +40,18 @@ def start(rules: TransitionRules, *, flight: bool, sampled: bool) -> None:
     if not both:
         _check_swing_clear(swing.position[1], swing.velocity[1])
     motion.contacts.mu[0] = motion.friction.mu_at(stance.position[0])
-    stance_mode = domain_of(stance.velocity[0])
+    stance_mode = mode_of(stance.velocity[0])
     if sampled and rules.sample(stance_mode) is not None:  # a start is a sample instant
         return
     if both:
         motion.contacts.mu[1] = motion.friction.mu_at(swing.position[0])
         motion.domain = Domain.DOUBLE
-        motion.contacts.modes = (stance_mode, domain_of(swing.velocity[0]))
+        motion.contacts.modes = (stance_mode, mode_of(swing.velocity[0]))
         rules.resolve_contacts(stopped=None, always_log=False)
-    elif stance_mode is Domain.STICK:
+    elif stance_mode is FootMode.STICK:
         rules.resolve_at_rest(Domain.STICK, smooth_edge=False)
     else:
-        rules.enter(stance_mode, Domain.STICK, log_edge=False)
+        rules.enter(Domain.of_stance(stance_mode), Domain.STICK, log_edge=False)
 
 
 def start_at_touchdown(rules: TransitionRules) -> None:

@@ -42,7 +42,7 @@ from slippery_biped_env.hybrid.decisions import (
     choose_impact,
     is_grazing,
 )
-from slippery_biped_env.hybrid.domains import Domain, FootModes, edge_name
+from slippery_biped_env.hybrid.domains import Domain, FootMode, FootModes, edge_name
 from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.events import Event, Fault
 from slippery_biped_env.hybrid.guards import (
@@ -57,22 +57,22 @@ from slippery_biped_env.hybrid.state import Observation
 from slippery_biped_env.hybrid.stepping import EventStepper
 from slippery_biped_env.hybrid.validation import all_finite
 
-__all__ = ["Snapshot", "TransitionRules", "domain_of"]
+__all__ = ["Snapshot", "TransitionRules", "mode_of"]
 
-_AIRBORNE: FootModes = (Domain.FLIGHT, Domain.FLIGHT)
+_AIRBORNE: FootModes = (FootMode.FLIGHT, FootMode.FLIGHT)
 #: The mode a foot takes, by continuity, when one of these guards of its fires.
 _FORCED_MODES = {
-    Guard.LIFTOFF: Domain.FLIGHT,
-    Guard.SLIP_BACKWARD: Domain.SLIP_BACKWARD,
-    Guard.SLIP_FORWARD: Domain.SLIP_FORWARD,
+    Guard.LIFTOFF: FootMode.FLIGHT,
+    Guard.SLIP_BACKWARD: FootMode.SLIP_BACKWARD,
+    Guard.SLIP_FORWARD: FootMode.SLIP_FORWARD,
 }
 
 
-def domain_of(tangential_velocity: float) -> Domain:
+def mode_of(tangential_velocity: float) -> FootMode:
     """Sticking for a foot at rest tangentially (to :data:`GROUND_TOL`), else sliding its way."""
     if abs(tangential_velocity) <= GROUND_TOL:
-        return Domain.STICK
-    return Domain.slip(int(np.sign(tangential_velocity)))
+        return FootMode.STICK
+    return FootMode.slip(int(np.sign(tangential_velocity)))
 
 
 @dataclass(frozen=True)
@@ -143,7 +143,7 @@ class TransitionRules:
             )
         if guard in (Guard.SLIP_BACKWARD, Guard.SLIP_FORWARD):
             # Continuity: at the cone boundary the slip solution equals the stick solution.
-            return self.enter(_FORCED_MODES[guard], domain)
+            return self.enter(Domain.of_stance(_FORCED_MODES[guard]), domain)
         if guard is Guard.STOP:
             return self.resolve_at_rest(domain, smooth_edge=True)
         if guard is Guard.LIFTOFF:
@@ -212,7 +212,7 @@ class TransitionRules:
         stopped: int | None,
         always_log: bool,
         origin: Domain | None = None,
-        forced: dict[int, Domain] | None = None,
+        forced: dict[int, FootMode] | None = None,
     ) -> Fault | None:
         """Decide every foot's mode at the current state and carry the decision out.
 
@@ -225,7 +225,11 @@ class TransitionRules:
         motion = self.motion
         state_before = self.snapshot()
         if origin is not None:  # the edge is logged as leaving ``origin``
-            modes = state_before.modes if origin is Domain.DOUBLE else (origin, Domain.FLIGHT)
+            modes = (
+                state_before.modes
+                if origin is Domain.DOUBLE
+                else (origin.stance_mode, FootMode.FLIGHT)
+            )
             state_before = replace(state_before, domain=origin, modes=modes)
         legs = (motion.stance, self.swing_leg)
         terms = self.biped.evaluate(motion.q, motion.qd)
@@ -244,9 +248,7 @@ class TransitionRules:
         velocity = tuple(float(foot.velocity[0]) for foot in feet)
         friction = motion.friction
         mu = tuple(
-            float(
-                friction.mu_at(friction.just_ahead(foot.position[0], domain_of(v).slip_direction))
-            )
+            float(friction.mu_at(friction.just_ahead(foot.position[0], mode_of(v).slip_direction)))
             for foot, v in zip(feet, velocity, strict=True)
         )
         motion.contacts.mu[:] = mu
@@ -331,7 +333,7 @@ class TransitionRules:
         # resting on the ground beside the stance foot: the contact problem decides
         return self.resolve_contacts(stopped=None, always_log=False)
 
-    def sample(self, stance_mode: Domain) -> Fault | None:
+    def sample(self, stance_mode: FootMode) -> Fault | None:
         """A sample instant: the controller's torque now, from the state and the stance foot's
         contact mode (sticking, slipping or in the air), held with the held input per motor from
         here on, until the next sample one period later."""
@@ -389,7 +391,7 @@ class TransitionRules:
             return fault
         rebound = float(other.jacobian[1] @ outcome.qd_plus)
         if (
-            other_mode is Domain.FLIGHT
+            other_mode is FootMode.FLIGHT
             and before is not Domain.FLIGHT
             and rebound < self.rebound_speed
         ):
@@ -399,17 +401,18 @@ class TransitionRules:
             other_velocity = float(
                 self.biped.evaluate(motion.q, motion.qd).feet[other_leg].velocity[0]
             )
-            other_mode = domain_of(other_velocity)
+            other_mode = mode_of(other_velocity)
             outcome = ImpactOutcome((landing_mode, other_mode), outcome.impulses, motion.qd)
         impulse = (float(outcome.impulses[0, 0]), float(outcome.impulses[0, 1]))
-        if other_mode is Domain.FLIGHT:
-            motion.domain = landing_mode
-            edge = edge_name(before, landing_mode, impact=True, modes_before=modes_before)
+        if other_mode is FootMode.FLIGHT:
+            landing_domain = Domain.of_stance(landing_mode)
+            motion.domain = landing_domain
+            edge = edge_name(before, landing_domain, impact=True, modes_before=modes_before)
             if (fault := self.log(state_before, edge, impulse=impulse)) is not None:
                 return fault
-            if landing_mode is Domain.STICK:
+            if landing_mode is FootMode.STICK:
                 return self.resolve_at_rest(Domain.STICK, smooth_edge=False)
-            return self.enter(landing_mode, landing_mode)
+            return self.enter(landing_domain, landing_domain)
         motion.domain, motion.contacts.modes = Domain.DOUBLE, outcome.modes
         edge = edge_name(
             before,
@@ -428,21 +431,21 @@ class TransitionRules:
         """Enter the decided modes (relabelling if only the other foot stays on the ground)."""
         motion, contacts = self.motion, self.motion.contacts
         stance_mode, other_mode = modes
-        if stance_mode is Domain.FLIGHT and other_mode is not Domain.FLIGHT:
+        if stance_mode is FootMode.FLIGHT and other_mode is not FootMode.FLIGHT:
             self.relabel(self.swing_leg)  # the foot left on the ground is the stance foot
             contacts.swap()
-            modes = (other_mode, Domain.FLIGHT)
+            modes = (other_mode, FootMode.FLIGHT)
             stance_mode, other_mode = modes
         if modes == _AIRBORNE:
             if (fault := self._no_flight()) is not None:
                 return fault
             domain = Domain.FLIGHT
-        elif other_mode is Domain.FLIGHT:
-            domain = stance_mode
+        elif other_mode is FootMode.FLIGHT:
+            domain = Domain.of_stance(stance_mode)
         else:
             domain = Domain.DOUBLE
         motion.domain = domain
-        contacts.modes = modes if domain is Domain.DOUBLE else (stance_mode, Domain.FLIGHT)
+        contacts.modes = modes if domain is Domain.DOUBLE else (stance_mode, FootMode.FLIGHT)
         legs = (motion.stance, self.swing_leg)
         for foot, mode in enumerate(motion.foot_modes):
             sigma = mode.slip_direction if mode.kind == "slip" else 0

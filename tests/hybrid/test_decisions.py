@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from slippery_biped_env.hybrid import Domain
+from slippery_biped_env.hybrid import FootMode
 from slippery_biped_env.hybrid.decisions import ContactOutcome, Verdict, choose_contact_modes
 
-S, F = Domain.SLIP_FORWARD, Domain.FLIGHT
+S, F = FootMode.SLIP_FORWARD, FootMode.FLIGHT
 
 
 def _linear_problem(a_free, matrix, torque_by_stance_mode=None):

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.hybrid import Domain, HybridSimulator, JointPD, PassiveController
+from slippery_biped_env.hybrid import Domain, FootMode, HybridSimulator, JointPD, PassiveController
 from slippery_biped_env.hybrid.decisions import choose_impact, is_grazing
 from tests.hybrid.scenarios import energy_balance_error, run
 
@@ -44,7 +46,7 @@ def test_a_symmetric_double_stance_at_rest_on_dry_ground_stays_at_rest(amber):
     sim = HybridSimulator(amber, PassiveController(), friction=1.0)
     sim.reset(q, np.zeros(amber.n), "left")
     assert sim.domain is Domain.DOUBLE
-    assert sim.foot_modes == (Domain.STICK, Domain.STICK)
+    assert sim.foot_modes == (FootMode.STICK, FootMode.STICK)
     np.testing.assert_allclose(sim.observe(held).contact_forces, forces, rtol=1e-8, atol=1e-8)
     events = run(sim, 1.0, held_input=held)
     assert events == [] and sim.fault is None
@@ -62,7 +64,7 @@ def test_one_foot_sticks_while_the_other_slips_and_then_stops(amber):
     sim = HybridSimulator(amber, JointPD(joints, kp=300, kd=30), friction=0.6)
     sim.reset(q, qd, "left")
     assert sim.domain is Domain.DOUBLE
-    assert sim.foot_modes == (Domain.STICK, Domain.SLIP_FORWARD)
+    assert sim.foot_modes == (FootMode.STICK, FootMode.SLIP_FORWARD)
     force_x, force_z = sim.observe().contact_forces[1]
     assert force_x == pytest.approx(-0.6 * force_z, rel=1e-9)  # on the cone while slipping
     initial = sum(sim.energy())
@@ -95,7 +97,7 @@ def test_amber_dropped_onto_both_feet_on_ice_slides_without_a_fault(amber):
                 sim.foot_modes, sim.observe().contact_forces, strict=True
             ):
                 assert force_z > 0
-                if mode is Domain.STICK:
+                if mode is FootMode.STICK:
                     assert abs(force_x) <= 0.05 * force_z
                 else:  # Coulomb's law with equality while slipping
                     max_cone_gap = max(
@@ -149,9 +151,9 @@ def test_two_contact_impact_satisfies_complementarity_and_loses_energy(amber, se
         assert impulse_z >= -1e-12 and velocity_z >= -1e-10
         assert abs(impulse_z * velocity_z) < 1e-10  # complementarity
         assert abs(impulse_x) <= mu[0] * impulse_z + 1e-12
-        if mode is Domain.STICK:
+        if mode is FootMode.STICK:
             assert abs(velocity_x) < 1e-10
-        elif mode is not Domain.FLIGHT:
+        elif mode is not FootMode.FLIGHT:
             assert impulse_x == pytest.approx(-mode.slip_direction * mu[0] * impulse_z)
             assert mode.slip_direction * velocity_x > 0
     assert qd_plus @ mass @ qd_plus <= qd @ mass @ qd + 1e-12
@@ -182,3 +184,25 @@ def test_nearly_frictionless_two_contact_impact_matches_the_least_action_solve(a
 def test_a_grazing_foot_is_not_an_impact():
     assert is_grazing(0.0) and is_grazing(9e-4)
     assert not is_grazing(-1e-3)
+
+
+def test_a_state_saved_with_domains_for_modes_restores_as_foot_modes(amber):
+    """States pickled before the feet's modes had a type of their own hold Domains of the same
+    names: restored, the simulator goes on with FootModes, the same simulation (here in double
+    support, where the modes are the simulator's state: one foot slides until it stops)."""
+    q, joints = _double_stance(amber)
+    terms = amber.evaluate(q, np.zeros(amber.n))
+    left, right = terms.feet["left"].jacobian, terms.feet["right"].jacobian
+    qd = np.linalg.lstsq(
+        np.vstack([left, right[1:], right[:1]]), np.array([0, 0, 0, 0.15]), rcond=None
+    )[0]
+    sim = HybridSimulator(amber, JointPD(joints, kp=300, kd=30), friction=0.6)
+    sim.reset(q, qd, "left")
+    state = sim.get_state()
+    old = dataclasses.replace(state, modes=tuple(Domain(m.value) for m in state.modes))
+    ahead = [event.edge for event in run(sim, 0.3)]
+    q_ahead = sim.q
+    sim.set_state(old)
+    assert sim.foot_modes == (FootMode.STICK, FootMode.SLIP_FORWARD)
+    assert [event.edge for event in run(sim, 0.3)] == ahead and "d0s->d00" in ahead
+    assert (sim.q == q_ahead).all()
