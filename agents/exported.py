@@ -54,6 +54,7 @@ __all__ = [
     "ShippedAgent",
     "UnsafeCheckpointError",
     "export_policy",
+    "exported_agent",
     "is_pickle_bearing",
     "load_agent",
     "load_policy",
@@ -418,6 +419,23 @@ class ShippedAgent:
         return load_policy(self.path)
 
 
+def exported_agent(folder: Path) -> ShippedAgent | None:
+    """The agent exported into ``folder`` (a shipped one, or a training run's ``policy/``), or
+    None where the folder holds no exported policy's config."""
+    config_path = Path(folder) / CONFIG_FILE
+    if not config_path.is_file():
+        return None
+    config = json.loads(config_path.read_text())
+    if config.get("format") != FORMAT:
+        return None
+    return ShippedAgent(
+        name=config["name"],
+        env_id=config["env_id"],
+        env_kwargs=dict(config["env_kwargs"]),
+        path=config_path.parent,
+    )
+
+
 def shipped_agents(root: Path = SHIPPED_DIR) -> list[ShippedAgent]:
     """The agents in ``root``'s ``<name>/`` folders that hold a config, sorted by name; [] if
     none."""
@@ -425,15 +443,6 @@ def shipped_agents(root: Path = SHIPPED_DIR) -> list[ShippedAgent]:
     for config_path in sorted(Path(root).glob(f"*/{CONFIG_FILE}")):
         if config_path.parent.name.startswith("."):  # an export that never finished
             continue
-        config = json.loads(config_path.read_text())
-        if config.get("format") != FORMAT:
-            continue
-        found.append(
-            ShippedAgent(
-                name=config["name"],
-                env_id=config["env_id"],
-                env_kwargs=dict(config["env_kwargs"]),
-                path=config_path.parent,
-            )
-        )
+        if (agent := exported_agent(config_path.parent)) is not None:
+            found.append(agent)
     return found

@@ -98,7 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=_names,
         default=None,
         metavar="NAMES",
-        help="comma-separated agents (default: every one; see --list-agents)",
+        help="comma-separated agents (default: every one; see --list-agents), or the folder of"
+        " an exported policy, such as a training run's policy/",
     )
     grid.add_argument(
         "--controllers",

@@ -4,7 +4,9 @@ The references are the env itself with a zero residual: ``reference-sticky`` run
 gaits, ``reference-slippery`` the slippery ones, each under the PD and the IO-linearising
 controller. Shipped agents come from :func:`agents.shipped_agents` (imported lazily: without the
 ``agents`` package or its checkpoints the list is empty and the harness runs the references
-alone); each is evaluated in the env it was trained in, only the friction changes.
+alone); each is evaluated in the env it was trained in, only the friction changes. So is any
+other exported policy, named by its folder (a training run's ``policy/``, for example
+``--agents runs/mine/policy``).
 """
 
 from __future__ import annotations
@@ -86,6 +88,22 @@ class Candidate:
         )
 
 
+def _exported(name: str) -> Any | None:
+    """The agent exported into the folder ``name``, or None (``name`` is no such folder)."""
+    try:
+        from agents.exported import exported_agent
+    except ImportError:
+        return None
+    folder = Path(name)
+    return exported_agent(folder) if folder.is_dir() else None
+
+
+def _candidate(agent: Any, name: str) -> Candidate:
+    """The harness's view of an exported agent: its env's arguments less the friction."""
+    kwargs = {k: v for k, v in dict(agent.env_kwargs).items() if k != "friction"}
+    return Candidate(name, False, kwargs, Path(agent.path), agent.env_id)
+
+
 def _shipped() -> list[Any]:
     """The ``agents`` package's shipped agents, or none when it (or its list) is not there."""
     try:
@@ -101,9 +119,7 @@ def available_agents() -> list[Candidate]:
         Candidate(name, reference=True, env_kwargs=dict(ADAPTIVE_REFERENCES.get(name, {})))
         for name in REFERENCE_AGENTS
     ]
-    for agent in _shipped():
-        kwargs = {k: v for k, v in dict(agent.env_kwargs).items() if k != "friction"}
-        candidates.append(Candidate(agent.name, False, kwargs, Path(agent.path), agent.env_id))
+    candidates += [_candidate(agent, agent.name) for agent in _shipped()]
     return candidates
 
 
@@ -120,8 +136,13 @@ def resolve_agents(names: list[str] | None) -> list[Candidate]:
         raise ValueError(f"--agents names an agent twice: {', '.join(names)}")
     chosen = []
     for name in names:
+        if name not in known and (exported := _exported(name)) is not None:
+            known[name] = _candidate(exported, name)
         if name not in known:
-            raise ValueError(f"unknown agent {name!r}: choose from {', '.join(known)}")
+            raise ValueError(
+                f"unknown agent {name!r}: choose from {', '.join(known)}, or name the folder "
+                "of an exported policy (a training run's policy/)"
+            )
         candidate = known[name]
         if candidate.checkpoint is not None and not candidate.checkpoint.exists():
             raise ValueError(f"agent {name!r}: checkpoint {candidate.checkpoint} is missing")
@@ -136,4 +157,6 @@ def load_policy(agent: str, action_space: Any) -> Policy:
     for shipped in _shipped():
         if shipped.name == agent:
             return shipped.load()
+    if (exported := _exported(agent)) is not None:
+        return exported.load()
     raise ValueError(f"unknown agent {agent!r}")

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from evaluation import policies
 from evaluation.harness import RunOptions, evaluate
@@ -58,3 +59,48 @@ def test_a_shipped_agent_runs_on_its_own_gait_and_controller(tmp_path, monkeypat
     assert (nudge.gait, nudge.controller, nudge.speed_mps) == ("slippery-0.26", "io", 0.26)
     assert rows[("reference-sticky", 1.0)].gait == "sticky-0.30"
     assert nudge.distance_m != rows[("reference-sticky", 1.0)].distance_m
+
+
+def test_an_exported_policy_named_by_its_folder_runs_in_its_own_env(tmp_path):
+    """``--agents runs/mine/policy``: a training run's export, evaluated as a shipped agent is
+    (its gait, controller and env arguments; the sweep's friction)."""
+    from agents.exported import export_policy
+    from tests.agents.helpers import ENV_KWARGS, tiny_model
+
+    model, env = tiny_model("residual-ppo")
+    env.training = False
+    folder = tmp_path / "run" / "policy"
+    kwargs = {**ENV_KWARGS, "gait": "slippery-0.26", "reference_controller": "io"}
+    export_policy(
+        model,
+        folder,
+        name="residual-ppo",
+        env_id="SlipperyBiped-v2",
+        env_kwargs=kwargs,
+        training={"num_timesteps": 0, "seed": 0},
+        vec_normalize=env,
+    )
+    env.close()
+    (candidate,) = policies.resolve_agents([str(folder)])
+    assert (candidate.name, candidate.gait, candidate.controller) == (
+        str(folder),
+        "slippery-0.26",
+        "io",
+    )
+    assert "friction" not in candidate.env_kwargs
+    sweep = Sweep(
+        agents=(str(folder),),
+        controllers=("pd",),
+        gaits=("sticky-0.30",),
+        mu_grid=(1.0,),
+        seeds=(0,),
+        episode_seconds=1.0,
+        transient_seconds=0.5,
+    )
+    options = RunOptions(out=tmp_path / "eval", workers=1, progress=False, report=False)
+    (row,) = evaluate(sweep, options, log=lambda message: None).results
+    assert (row.agent, row.gait, row.controller) == (str(folder), "slippery-0.26", "io")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(ValueError, match="exported policy"):
+        policies.resolve_agents([str(empty)])
