@@ -29,13 +29,9 @@ __all__ = ["PAPER_EDGES", "Domain", "FootMode", "FootModes", "edge_name", "verte
 _VERTICES = {"stick": "0", "slip": "s", "flight": "f", "double": "d"}
 
 
-class FootMode(Enum):
-    """What one foot does: sticks, slips (forward or backward along x), or is in the air."""
-
-    STICK = "stick"
-    SLIP_FORWARD = "slip_forward"
-    SLIP_BACKWARD = "slip_backward"
-    FLIGHT = "flight"
+class _ContactKind:
+    """What a foot mode and a domain both say: their kind, slip direction and graph vertex
+    (mixed into both enums; each member's value names it, e.g. ``"slip_forward"``)."""
 
     def __init__(self, value: str):
         # Fixed per member, read in the simulator's loop: computed once here.
@@ -44,7 +40,8 @@ class FootMode(Enum):
 
     @property
     def kind(self) -> str:
-        """``"stick"``, ``"slip"`` or ``"flight"``: the name the env reports."""
+        """``"stick"``, ``"slip"``, ``"flight"`` (or, for a domain, ``"double"``): the name the
+        env reports."""
         return self._kind
 
     @property
@@ -54,8 +51,18 @@ class FootMode(Enum):
 
     @property
     def vertex(self) -> str:
-        """The mode's label in the paper's graph: ``0``, ``s`` (``f`` in the air)."""
+        """The label in the paper's graph: ``0``, ``s``, ``f`` (flight; ``d`` for double
+        support, which :func:`vertex` completes with the feet's modes)."""
         return _VERTICES[self._kind]
+
+
+class FootMode(_ContactKind, Enum):
+    """What one foot does: sticks, slips (forward or backward along x), or is in the air."""
+
+    STICK = "stick"
+    SLIP_FORWARD = "slip_forward"
+    SLIP_BACKWARD = "slip_backward"
+    FLIGHT = "flight"
 
     @classmethod
     def slip(cls, direction: int) -> FootMode:
@@ -65,7 +72,7 @@ class FootMode(Enum):
         return cls.SLIP_FORWARD if direction > 0 else cls.SLIP_BACKWARD
 
 
-class Domain(Enum):
+class Domain(_ContactKind, Enum):
     """The robot's contact domain: single support with the stance foot sticking, slipping
     (forward or backward along x) or in the air (flight: both feet up), or double support."""
 
@@ -74,27 +81,6 @@ class Domain(Enum):
     SLIP_BACKWARD = "slip_backward"
     FLIGHT = "flight"
     DOUBLE = "double"
-
-    def __init__(self, value: str):
-        # Fixed per member, read in the simulator's loop: computed once here.
-        self._kind = value.split("_")[0]
-        self._sigma = {"slip_forward": 1, "slip_backward": -1}.get(value, 0)
-
-    @property
-    def kind(self) -> str:
-        """``"stick"``, ``"slip"``, ``"flight"`` or ``"double"``: the name the env reports."""
-        return self._kind
-
-    @property
-    def slip_direction(self) -> int:
-        """sigma = sgn(slip velocity): +1 forward, -1 backward, 0 when not slipping."""
-        return self._sigma
-
-    @property
-    def vertex(self) -> str:
-        """The vertex label in the paper's graph: ``0``, ``s`` (``f`` for flight, ``d`` for double
-        support, which :func:`vertex` completes with the feet's modes)."""
-        return _VERTICES[self._kind]
 
     @property
     def stance_mode(self) -> FootMode:
