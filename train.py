@@ -136,7 +136,10 @@ class Args:
     episodes as 'dummy', single envs in this process, with less per-step overhead); 'subproc',
     one worker process each"""
     export_shipped: bool = False
-    """also export the final policy into agents/shipped/<agent>/ (package data)"""
+    """also export the final policy into agents/shipped/<name>/ (package data)"""
+    name: Annotated[str | None, _default("the agent's, e.g. residual-ppo")] = None
+    """the exported policy's name, and its folder under agents/shipped/: a variant of an agent
+    (say, one that observes the friction estimate) ships beside it; may be given on --resume"""
     progress_bar: bool = True
     """show a progress bar"""
     device: str = "cpu"
@@ -175,6 +178,7 @@ def resolve(args: Args) -> dict[str, Any]:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     return {
         "agent": name,
+        "name": args.name or name,
         "description": recipe.description,
         "algorithm": args.algorithm,
         "env_id": args.env_id,
@@ -211,6 +215,14 @@ def resolve(args: Args) -> dict[str, Any]:
         },
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()},
     }
+
+
+def _export_name(config: dict[str, Any]) -> str:
+    """The exported policy's name (a run configured before --name existed: its agent's)."""
+    name = str(config.get("name") or config["agent"])
+    if not name or "/" in name or name.startswith("."):
+        raise ValueError(f"--name must be a plain folder name, not {name!r}")
+    return name
 
 
 def _regulariser(args: Args) -> dict[str, Any] | None:
@@ -281,11 +293,15 @@ def configure(args: Args) -> tuple[dict[str, Any], Path | None]:
             raise ValueError(
                 f"{config['run_dir']} holds a run already: --resume it or pick another"
             )
+        _export_name(config)
         return config, None
     if args.run_dir is None or not (args.run_dir / "config.json").is_file():
         raise ValueError(f"--resume needs a --run-dir with a config.json, not {args.run_dir}")
     config = json.loads((args.run_dir / "config.json").read_text())
     config["run_dir"] = str(args.run_dir)
+    if args.name is not None:
+        config["name"] = args.name
+        _export_name(config)
     if args.total_timesteps is not None:
         _check_total(args.total_timesteps, config["steps_per_rollout"])
         config["total_timesteps"] = args.total_timesteps
@@ -499,19 +515,20 @@ def main(args: Args) -> int:
         "n_envs": config["n_envs"],
         "hyperparameters": config["hyperparameters"],
         "normalize_reward": config["normalize_reward"],
+        "friction_bands": config.get("friction_bands"),
         "warm_start": config.get("warm_start"),
         "regulariser": config.get("regulariser"),
         "versions": config["versions"],
         "machine": config["machine"],
     }
     targets = [run_dir / "policy"] + (
-        [SHIPPED_DIR / config["agent"]] if args.export_shipped else []
+        [SHIPPED_DIR / _export_name(config)] if args.export_shipped else []
     )
     for target in targets:
         export_policy(
             model,
             target,
-            name=config["agent"],
+            name=_export_name(config),
             env_id=config["env_id"],
             env_kwargs=config["env_kwargs"],
             training=training,

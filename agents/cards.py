@@ -45,6 +45,8 @@ def card_text(
             "Wall time",
             f"{wall} on {machine.get('cpu_count', '?')} CPU cores ({machine.get('platform', '?')})",
         ),
+        ("Friction in training", _friction(config["env_kwargs"], training.get("friction_bands"))),
+        ("Regulariser", _regulariser(training.get("regulariser"))),
         (
             "Observation normalisation",
             "VecNormalize's, inside the policy" if normalization else "none",
@@ -92,6 +94,30 @@ def card_text(
         "",
     ]
     return "\n".join(lines)
+
+
+def _friction(env_kwargs: Mapping[str, Any], bands: list[list[float]] | None) -> str:
+    """How each training episode's mu was drawn."""
+    if bands:
+        shares = ", ".join(f"{low:g}-{high:g}: {share:.0%}" for low, high, share in bands)
+        return f"bands at fixed shares of the episodes, log-uniform inside each ({shares})"
+    friction = env_kwargs.get("friction")
+    if isinstance(friction, list | tuple):
+        low, high = friction
+        how = env_kwargs.get("friction_distribution", "uniform")
+        return f"{how} in [{low:g}, {high:g}]"
+    return f"{friction}" if friction is not None else "the env's default"
+
+
+def _regulariser(regulariser: Mapping[str, Any] | None) -> str:
+    if not regulariser:
+        return "none"
+    low, high = regulariser["friction"]
+    return (
+        f"behaviour cloning of the {regulariser['expert']} reference, weight "
+        f"{regulariser['weight']:g}, on {regulariser['steps']:,} demonstration steps at mu "
+        f"{low:g}-{high:g}"
+    )
 
 
 def write_card(folder: Path, evaluation: str | None = None, weaknesses: str | None = None) -> Path:

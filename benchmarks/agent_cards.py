@@ -26,6 +26,8 @@ from agents import shipped_agents
 from agents.cards import write_card
 from evaluation.stats import median_iqr, wilson_interval
 from slippery_biped_env.envs import EPISODE_SECONDS
+from slippery_biped_env.gait.library import load_gait
+from slippery_biped_env.metrics import WALKABLE_RATE
 
 REFERENCE = "reference-slippery"
 
@@ -73,37 +75,103 @@ def _table(agent: dict[float, dict], reference: dict[float, dict]) -> str:
     return "\n".join(lines)
 
 
+def _by_agent(run: Path) -> dict[str, dict[tuple[str, float], list[dict[str, str]]]]:
+    """results.csv's rows by agent, then by (gait, mu)."""
+    by_agent: dict[str, dict[tuple[str, float], list]] = defaultdict(lambda: defaultdict(list))
+    with open(run / "results.csv", newline="") as handle:
+        for row in csv.DictReader(handle):
+            by_agent[row["agent"]][(row["gait"], float(row["mu"]))].append(row)
+    return by_agent
+
+
+def _transfer_table(hybrid: dict[float, dict], mujoco: dict[float, dict]) -> str:
+    lines = [
+        "| mu | walk rate, MuJoCo (95 % CI) | hybrid | MCOT+ median, MuJoCo | hybrid "
+        "| speed m/s, MuJoCo | hybrid |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for mu in sorted(mujoco):
+        m, h = mujoco[mu], hybrid.get(mu)
+        hybrid_cells = (
+            f"{h['walk_rate']:.2f}", f"{h['mcot_plus_median']:.3f}", f"{h['speed_mps_mean']:.3f}"
+        ) if h else ("", "", "")  # fmt: skip
+        lines.append(
+            f"| {mu:g} | {m['walk_rate']:.2f} ({m['walk_rate_low']:.2f}-{m['walk_rate_high']:.2f})"
+            f" | {hybrid_cells[0]} | {m['mcot_plus_median']:.3f} | {hybrid_cells[1]}"
+            f" | {m['speed_mps_mean']:.3f} | {hybrid_cells[2]} |"
+        )
+    return "\n".join(lines)
+
+
+def check_frictions(stats: dict[float, dict]) -> list[str]:
+    """The two grid mu the slow card test re-runs: the lowest at which the agent walks in at
+    least 95 % of episodes (its edge; the lowest grid mu if it walks nowhere), and dry ground."""
+    walks = [mu for mu, s in sorted(stats.items()) if s["walk_rate"] >= WALKABLE_RATE]
+    edge = walks[0] if walks else min(stats)
+    return [f"{edge:g}", f"{max(stats):g}"]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="the evaluation run folder (results.csv)")
     parser.add_argument("--command", default="", help="the eval.py command that made the run")
+    parser.add_argument(
+        "--mujoco", type=Path, help="the same agents' run with --physics mujoco (transfer)"
+    )
+    parser.add_argument("--mujoco-command", default="", help="the eval.py command of --mujoco")
+    parser.add_argument(
+        "--section",
+        action="append",
+        default=[],
+        help="AGENT=FILE: a markdown file added to that agent's evaluation (e.g. its seeds)",
+    )
     args = parser.parse_args()
-    by_agent: dict[str, dict[float, list]] = defaultdict(lambda: defaultdict(list))
-    with open(args.run / "results.csv", newline="") as handle:
-        for row in csv.DictReader(handle):
-            by_agent[row["agent"]][float(row["mu"])].append(row)
-    stats = {
-        name: {mu: _stats(rows) for mu, rows in grid.items()} for name, grid in by_agent.items()
-    }
-    reference = stats[REFERENCE]
+    by_agent = _by_agent(args.run)
+    transfer = _by_agent(args.mujoco) if args.mujoco else {}
+    sections: dict[str, list[str]] = defaultdict(list)
+    for spec in args.section:
+        name, _, file = spec.partition("=")
+        sections[name].append(Path(file).read_text().strip())
     for agent in shipped_agents():
-        if agent.name not in stats:
+        if agent.name not in by_agent:
             continue
+        gait = load_gait(agent.env_kwargs["gait"])
+        reference_rows = by_agent[REFERENCE]
+        stats = {mu: _stats(rows) for (_, mu), rows in by_agent[agent.name].items()}
+        reference = {
+            mu: _stats(rows) for (name, mu), rows in reference_rows.items() if name == gait.name
+        }
+        if set(reference) != set(stats):
+            raise SystemExit(
+                f"{args.run}: the {gait.name} reference lacks some of {agent.name}'s mu"
+            )
         seeds = sorted({int(r["seed"]) for rows in by_agent[agent.name].values() for r in rows})
         evaluation = (
             f"Measured with `{args.command}` (30 s episodes, seeds {seeds[0]}-{seeds[-1]}, none "
-            f"used in training, {len(seeds)} per mu), next to the slippery-0.30 PD reference "
-            "measured the same way. Walking: surviving 30 s at a mean speed of at least half the "
-            "nominal 0.30 m/s. MCOT+ over the steady window (after the first 5 s), of the walking "
-            "episodes (nan: none walked).\n\n" + _table(stats[agent.name], reference)
+            f"used in training, {len(seeds)} per mu), next to the {gait.name} PD reference (the "
+            "agent's own, a zero residual) measured the same way. Walking: surviving 30 s at a "
+            f"mean speed of at least half the nominal {gait.speed_mps:.2f} m/s. MCOT+ over the "
+            "steady window (after the first 5 s), of the walking episodes (nan: none walked).\n\n"
+            + _table(stats, reference)
         )
+        if agent.name in transfer:
+            mujoco = {mu: _stats(rows) for (_, mu), rows in transfer[agent.name].items()}
+            evaluation += (
+                "\n\n### Transfer to MuJoCo's soft contact\n\n"
+                f'The same policy on `physics="mujoco"`, trained on the exact model only: '
+                f"`{args.mujoco_command}`.\n\n" + _transfer_table(stats, mujoco)
+            )
+        for text in sections.get(agent.name, []):
+            evaluation += "\n\n" + text
         card = agent.path / "card.md"
         weaknesses = _weaknesses(card)
         write_card(agent.path, evaluation=evaluation, weaknesses=weaknesses)
         numbers = {
             "seeds": seeds,
             "episode_seconds": EPISODE_SECONDS,
-            "per_mu": {f"{mu:g}": s for mu, s in stats[agent.name].items()},
+            "reference_gait": gait.name,
+            "check_mu": check_frictions(stats),
+            "per_mu": {f"{mu:g}": s for mu, s in sorted(stats.items())},
         }
         (agent.path / "evaluation.json").write_text(json.dumps(numbers, indent=2) + "\n")
         print(f"{agent.name}: card and evaluation.json written")

@@ -11,7 +11,7 @@ from evaluation.policies import available_agents, load_policy
 from evaluation.runner import make_env, run_episode
 from evaluation.sweep import Sweep
 
-#: Two grid frictions: the edge of the reference's walkable range, and dry ground.
+#: Where a card names none: the edge of the slippery-0.30 reference's range, and dry ground.
 FRICTIONS = ("0.15", "1")
 
 
@@ -22,8 +22,8 @@ def test_a_quick_evaluation_matches_the_card(agent):
     sweep = Sweep(
         agents=(agent.name,),
         controllers=("pd",),
-        gaits=("slippery-0.30",),
-        mu_grid=tuple(float(mu) for mu in FRICTIONS),
+        gaits=(card.get("reference_gait", "slippery-0.30"),),
+        mu_grid=tuple(float(mu) for mu in card.get("check_mu", FRICTIONS)),
         seeds=tuple(card["seeds"][:2]),
         episode_seconds=card["episode_seconds"],
     )

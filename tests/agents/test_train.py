@@ -61,7 +61,7 @@ def test_a_tiny_run_trains_checkpoints_and_exports(tmp_path, algorithm, action_m
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     config = json.loads((run / "config.json").read_text())
-    assert config["agent"] == f"{action_mode}-{algorithm}"
+    assert config["agent"] == config["name"] == f"{action_mode}-{algorithm}"
     assert config["env_kwargs"]["action_mode"] == action_mode
     assert _steps(RunCheckpoints(run / "checkpoints").latest()) == total
     assert list((run / "tb").glob("train_*/events.out.tfevents.*"))
@@ -135,7 +135,15 @@ def test_sigterm_checkpoints_and_resume_ends_at_exactly_the_total(tmp_path):
     assert action.shape == (2, 4)
     policy = load_policy(run / "policy")
     assert policy.config["training"]["num_timesteps"] == total
+    assert policy.config["name"] == "residual-ppo"
     statistics.close()
+
+    # A finished run exports again, under another name (a variant ships beside its agent).
+    renamed = _train(run, "--resume", "--name", "residual-ppo-variant")
+    assert renamed.returncode == 0, renamed.stderr[-3000:]
+    again = load_policy(run / "policy")
+    assert again.config["name"] == "residual-ppo-variant"
+    assert again.config["training"]["num_timesteps"] == total
 
 
 @pytest.mark.slow
@@ -184,6 +192,7 @@ def test_bad_arguments_are_named_before_any_work(tmp_path):
     rejects("--friction-bands must be a JSON list", friction_bands="[[0.05, 0.1")
     rejects("sum to 1", friction_bands="[[0.05, 0.1, 0.5]]")
     rejects("--torch-threads", torch_threads=0)
+    rejects("--name must be a plain folder name", name="../elsewhere")
     rejects("--resume needs a --run-dir", resume=True)
     (tmp_path / "new").mkdir()
     (tmp_path / "new" / "config.json").write_text("{}")
