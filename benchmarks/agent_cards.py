@@ -75,12 +75,13 @@ def _table(agent: dict[float, dict], reference: dict[float, dict]) -> str:
     return "\n".join(lines)
 
 
-def _by_agent(run: Path) -> dict[str, dict[tuple[str, float], list[dict[str, str]]]]:
-    """results.csv's rows by agent, then by (gait, mu)."""
+def _by_agent(runs: list[Path]) -> dict[str, dict[tuple[str, float], list[dict[str, str]]]]:
+    """The runs' results.csv rows by agent, then by (gait, mu)."""
     by_agent: dict[str, dict[tuple[str, float], list]] = defaultdict(lambda: defaultdict(list))
-    with open(run / "results.csv", newline="") as handle:
-        for row in csv.DictReader(handle):
-            by_agent[row["agent"]][(row["gait"], float(row["mu"]))].append(row)
+    for run in runs:
+        with open(run / "results.csv", newline="") as handle:
+            for row in csv.DictReader(handle):
+                by_agent[row["agent"]][(row["gait"], float(row["mu"]))].append(row)
     return by_agent
 
 
@@ -103,6 +104,10 @@ def _transfer_table(hybrid: dict[float, dict], mujoco: dict[float, dict]) -> str
     return "\n".join(lines)
 
 
+def _commands(commands: list[str]) -> str:
+    return " and ".join(f"`{command}`" for command in commands) or "eval.py"
+
+
 def check_frictions(stats: dict[float, dict]) -> list[str]:
     """The two grid mu the slow card test re-runs: the lowest at which the agent walks in at
     least 95 % of episodes (its edge; the lowest grid mu if it walks nowhere), and dry ground."""
@@ -113,12 +118,22 @@ def check_frictions(stats: dict[float, dict]) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path, help="the evaluation run folder (results.csv)")
-    parser.add_argument("--command", default="", help="the eval.py command that made the run")
     parser.add_argument(
-        "--mujoco", type=Path, help="the same agents' run with --physics mujoco (transfer)"
+        "runs", type=Path, nargs="+", help="evaluation run folders (results.csv), merged"
     )
-    parser.add_argument("--mujoco-command", default="", help="the eval.py command of --mujoco")
+    parser.add_argument(
+        "--command", action="append", default=[], help="an eval.py command that made the runs"
+    )
+    parser.add_argument(
+        "--mujoco",
+        type=Path,
+        nargs="*",
+        default=[],
+        help="the same agents' runs with --physics mujoco (transfer)",
+    )
+    parser.add_argument(
+        "--mujoco-command", action="append", default=[], help="an eval.py command of --mujoco"
+    )
     parser.add_argument(
         "--section",
         action="append",
@@ -126,8 +141,8 @@ def main() -> None:
         help="AGENT=FILE: a markdown file added to that agent's evaluation (e.g. its seeds)",
     )
     args = parser.parse_args()
-    by_agent = _by_agent(args.run)
-    transfer = _by_agent(args.mujoco) if args.mujoco else {}
+    by_agent = _by_agent(args.runs)
+    transfer = _by_agent(args.mujoco)
     sections: dict[str, list[str]] = defaultdict(list)
     for spec in args.section:
         name, _, file = spec.partition("=")
@@ -142,13 +157,12 @@ def main() -> None:
             mu: _stats(rows) for (name, mu), rows in reference_rows.items() if name == gait.name
         }
         if set(reference) != set(stats):
-            raise SystemExit(
-                f"{args.run}: the {gait.name} reference lacks some of {agent.name}'s mu"
-            )
+            raise SystemExit(f"the {gait.name} reference lacks some of {agent.name}'s mu")
         seeds = sorted({int(r["seed"]) for rows in by_agent[agent.name].values() for r in rows})
         evaluation = (
-            f"Measured with `{args.command}` (30 s episodes, seeds {seeds[0]}-{seeds[-1]}, none "
-            f"used in training, {len(seeds)} per mu), next to the {gait.name} PD reference (the "
+            f"Measured with {_commands(args.command)} (30 s episodes, seeds "
+            f"{seeds[0]}-{seeds[-1]}, none used in training, {len(seeds)} per mu), next to the "
+            f"{gait.name} PD reference (the "
             "agent's own, a zero residual) measured the same way. Walking: surviving 30 s at a "
             f"mean speed of at least half the nominal {gait.speed_mps:.2f} m/s. MCOT+ over the "
             "steady window (after the first 5 s), of the walking episodes (nan: none walked).\n\n"
@@ -159,7 +173,7 @@ def main() -> None:
             evaluation += (
                 "\n\n### Transfer to MuJoCo's soft contact\n\n"
                 f'The same policy on `physics="mujoco"`, trained on the exact model only: '
-                f"`{args.mujoco_command}`.\n\n" + _transfer_table(stats, mujoco)
+                f"{_commands(args.mujoco_command)}.\n\n" + _transfer_table(stats, mujoco)
             )
         for text in sections.get(agent.name, []):
             evaluation += "\n\n" + text
