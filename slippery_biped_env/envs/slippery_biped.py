@@ -135,8 +135,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     ``gait="adaptive-0.30"`` runs every shipped gait of 0.30 m/s, sticky and slippery, and picks
     one per step (:mod:`slippery_biped_env.gait.adaptive`): of the gaits that walk at the
     friction it believes in under this reference controller (each gait file records where it
-    walks, measured over 20 seeds), the one that settles nearest the nominal speed there (the
-    library index's speeds). It decides after the
+    walks, measured over 20 seeds), of those that settle about as near the nominal speed there
+    as the nearest (the library index's speeds), the one that needs the least friction. Under PD
+    that is the ice gait at every mu where it walks. It decides after the
     control period in which a step began, from the robot's friction estimate (or, with
     ``adaptive_oracle``, the true mu under the new stance foot): an episode starts on the ice
     gait, climbs one walkable mu per step until a foot slides, then follows the estimate, but

@@ -4,9 +4,9 @@ the friction from which each walks and the speed at which it settles there.
 ``adaptive-<speed>`` (for example ``adaptive-0.30``) names every shipped gait of that speed: the
 sticky one and the slippery ones designed for lower and lower friction. A robot that knows (or
 estimates) the friction under its stance foot picks, at each step, one of the gaits that walk at
-that friction under its reference controller: the one whose closed loop settles nearest the
-nominal speed there (ties: the one that needs the most friction, designed for the driest ground
-that is still safe).
+that friction under its reference controller: of those whose closed loop settles about as near
+the nominal speed there as the nearest one (within :data:`SPEED_TIE_FRACTION` of it), the one
+that needs the least friction, which keeps the widest margin for ground it has not met yet.
 
 Both figures are measured, not designed, and come from the library. Each gait file records the
 lowest grid mu from which the gait walks under each reference controller
@@ -44,6 +44,14 @@ __all__ = [
 #: Relative: a friction this close below a bin reaches it. A slide measures mu to round-off, and
 #: the bins are grid values, so ground of mu = 0.1 must select the gait that walks from 0.1.
 BIN_TOLERANCE = 0.02
+
+#: Settled speeds this close (a fraction of the nominal speed) to the nearest one's are equally
+#: good: the choice among them goes to the gait with the widest margin, the one that needs the
+#: least friction. A robot that meets an unannounced ice patch learns of it only from its first
+#: slide there, and walks that step with the gait it has: on the 0.20 m/s library, the sticky gait
+#: that settles 0.047 m/s from nominal at mu 0.3 (against the ice gait's 0.08) fell on every
+#: 0.07 patch, while the ice gait alone walks through 19 of 20.
+SPEED_TIE_FRACTION = 0.25
 
 #: ``adaptive-<speed>``: the adaptive reference over the shipped gaits at that speed (m/s).
 ADAPTIVE_PREFIX = "adaptive-"
@@ -176,9 +184,10 @@ class AdaptiveGaits:
 
     def select(self, mu: float) -> int:
         """The gait for friction ``mu``: of those that walk there (walkable mu reached within
-        :data:`BIN_TOLERANCE`; the lowest gait if none does), the one whose settled speed at the
-        highest grid mu not above ``mu`` is nearest the nominal speed; ties, and gaits with no
-        figure there, go to the one that needs the most friction."""
+        :data:`BIN_TOLERANCE`; the lowest gait if none does), the ones whose settled speed at
+        the highest grid mu not above ``mu`` lies within :data:`SPEED_TIE_FRACTION` of the
+        nominal speed of the nearest one; of those, the one that needs the least friction (then
+        the nearer speed). Gaits with no figure there count as ties of each other."""
         reach = _reach(mu)
         walking = self.walking_at(mu)
 
@@ -188,7 +197,9 @@ class AdaptiveGaits:
                 return math.inf
             return abs(self.settled_speed_mps[i][max(known)] - self.speed_mps)
 
-        return min(walking, key=lambda i: (miss(i), -self.walkable_mu[i], -i))
+        nearest = min(miss(i) for i in walking)
+        near = [i for i in walking if miss(i) <= nearest + SPEED_TIE_FRACTION * self.speed_mps]
+        return min(near, key=lambda i: (self.walkable_mu[i], miss(i), i))
 
     def select_from(self, current: int, mu: float) -> int:
         """The gait for friction ``mu`` when gait ``current`` runs now.

@@ -91,12 +91,12 @@ def test_on_a_patch_the_gait_follows_the_estimate_across_the_bins():
 
 
 def test_state_restores_a_blended_step_bit_for_bit():
-    env = _make(reference_controller="pd", friction=1.0)
+    env = _make(reference_controller="io", friction=1.0)  # (under PD one gait serves all mu)
     env.reset(seed=2)
     while not env._blending:  # right after the first switch, in its blended step
         env.step(np.zeros(4))
     state = env.get_state()
-    other = _make(reference_controller="pd", friction=1.0)
+    other = _make(reference_controller="io", friction=1.0)
     other.reset(seed=5)
     other.set_state(state)
     for _ in range(120):  # across the next step, where the blend ends

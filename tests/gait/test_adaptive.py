@@ -35,6 +35,8 @@ def slippery():
 
 
 def test_of_the_gaits_that_walk_it_takes_the_one_settling_nearest_the_nominal_speed(slippery):
+    """Nearest, that is, within SPEED_TIE_FRACTION of the nominal speed (0.075 m/s here) of the
+    nearest one; of those, the one that needs the least friction."""
     ice, wet, dry = (
         _with_range(slippery, 0.08, None, "ice"),
         _with_range(slippery, 0.12, 0.1, "wet"),
@@ -44,7 +46,7 @@ def test_of_the_gaits_that_walk_it_takes_the_one_settling_nearest_the_nominal_sp
         object.__setattr__(gait, "design_mu", design)
     speeds = {  # grid mu -> settled speed (m/s); the nominal speed is 0.30
         "dry": {0.3: 0.40, 1.0: 0.42},
-        "ice": {0.08: 0.20, 0.12: 0.25, 0.3: 0.29, 1.0: 0.29},
+        "ice": {0.08: 0.15, 0.12: 0.18, 0.3: 0.29, 1.0: 0.29},
         "wet": {0.12: 0.33, 0.3: 0.45, 1.0: 0.47},
     }
     gaits = [dry, ice, wet]
@@ -53,8 +55,15 @@ def test_of_the_gaits_that_walk_it_takes_the_one_settling_nearest_the_nominal_sp
     assert pd.levels == (0.08, 0.12, 0.3)
     assert pd.select(0.01) == 0  # below every walkable mu: the lowest gait
     assert pd.select(0.1) == 0  # only the ice gait walks
-    assert pd.select(0.15) == 1  # wet: 0.33 at 0.12, nearer 0.30 than ice's 0.25
+    assert pd.select(0.15) == 1  # wet: 0.33 at 0.12; ice's 0.18 is 0.09 further from 0.30
     assert pd.select(0.5) == 0  # ice: 0.29 at 0.3, nearer than 0.40 and 0.45
+
+    def at_dry(ice_mps: float) -> int:
+        tables = [{0.3: 0.31}, {0.08: 0.15, 0.3: ice_mps}, speeds["wet"]]
+        return AdaptiveGaits.of("adaptive-0.30", "pd", gaits, tables).select(0.5)
+
+    assert at_dry(0.22) == 0  # 0.08 from nominal, within 0.075 of dry's 0.01: ice, for margin
+    assert at_dry(0.20) == 2  # 0.10 from nominal: too far beyond dry's
     # a measured mu a round-off below a walkable mu reaches it; one further below does not
     assert pd.select(0.12 * (1 - BIN_TOLERANCE / 2)) == 1
     assert pd.select(0.12 * (1 - 2 * BIN_TOLERANCE)) == 0
@@ -62,14 +71,14 @@ def test_of_the_gaits_that_walk_it_takes_the_one_settling_nearest_the_nominal_sp
         AdaptiveGaits.of("adaptive-0.30", "io", gaits, [{}, {}, {}])
 
 
-def test_without_speeds_a_tie_goes_to_the_gait_needing_the_most_friction(slippery):
+def test_without_speeds_a_tie_goes_to_the_gait_needing_the_least_friction(slippery):
     low, high = (_with_range(slippery, 0.1, 0.1, name) for name in ("low", "high"))
     object.__setattr__(low, "design_mu", 0.07)
     dry = _with_range(slippery, 0.3, 0.3, "dry")
     adaptive = AdaptiveGaits.of("adaptive-0.30", "pd", [high, low, dry], [{}, {}, {}])
     assert adaptive.names == ("low", "high", "dry")
-    assert adaptive.select(0.2) == 1  # (no figures: the higher design mu of the tie)
-    assert adaptive.select(1.0) == 2
+    assert adaptive.select(0.2) == 0  # (no figures: the widest margin, then the library order)
+    assert adaptive.select(1.0) == 0
 
 
 def test_names_are_checked():
