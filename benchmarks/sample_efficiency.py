@@ -24,6 +24,7 @@ import json
 import math
 import statistics
 from collections import defaultdict
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from agents.envs import make_vec_env
@@ -81,75 +82,74 @@ def _runs(specs: list[str]) -> dict[str, Path]:
     return runs
 
 
+@dataclass(frozen=True)
+class Point:
+    """One run's checkpoint at one mu: its held-out episodes summarised."""
+
+    run: str
+    steps: int
+    mu: float
+    episodes: int
+    walk_rate: float
+    mcot_plus_median: float  # of the walking episodes; NaN if none walked
+
+
 def summarise(
     results: list[EpisodeResult],
     agents: dict[str, tuple[str, int]],
     low_mu: list[float],
     dry_mu: float,
-) -> list[dict[str, object]]:
-    """One row per (run, step, mu): episodes, walk rate, median MCOT+ of the walking ones."""
+) -> list[Point]:
+    """One point per (run, step, mu) of the low-friction edge and dry ground."""
     by_key: dict[tuple[str, float], list[EpisodeResult]] = defaultdict(list)
     for result in results:
         by_key[(result.agent, result.mu)].append(result)
-    rows = []
+    points = []
     for (agent, mu), episodes in sorted(by_key.items()):
         if agent not in agents or mu not in (*low_mu, dry_mu):
             continue
         label, steps = agents[agent]
         walking = [e.mcot_plus for e in episodes if e.walked and math.isfinite(e.mcot_plus)]
-        rows.append(
-            {
-                "run": label,
-                "steps": steps,
-                "mu": mu,
-                "episodes": len(episodes),
-                "walk_rate": sum(e.walked for e in episodes) / len(episodes),
-                "mcot_plus_median": statistics.median(walking) if walking else math.nan,
-            }
+        points.append(
+            Point(
+                run=label,
+                steps=steps,
+                mu=mu,
+                episodes=len(episodes),
+                walk_rate=sum(e.walked for e in episodes) / len(episodes),
+                mcot_plus_median=statistics.median(walking) if walking else math.nan,
+            )
         )
-    return rows
+    return points
 
 
-def plot(rows: list[dict[str, object]], low_mu: list[float], dry_mu: float, path: Path) -> None:
+def plot(points: list[Point], low_mu: list[float], dry_mu: float, path: Path) -> None:
+    """Walk rate at the edge (mean over ``low_mu``) and dry-ground MCOT+ against env steps."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     figure, (edge, dry) = plt.subplots(1, 2, figsize=(10, 4))
-    groups = sorted({str(row["run"]).split("/")[0] for row in rows if row["run"] != REFERENCE})
+    groups = sorted({p.run.split("/")[0] for p in points if p.run != REFERENCE})
     colours = {group: f"C{index}" for index, group in enumerate(groups)}
-    runs = sorted({str(row["run"]) for row in rows})
-    for run in runs:
-        mine = [row for row in rows if row["run"] == run]
-        steps = sorted({int(row["steps"]) for row in mine})  # type: ignore[call-overload]
-        rate = [
-            statistics.mean(
-                float(row["walk_rate"])  # type: ignore[arg-type]
-                for row in mine
-                if row["steps"] == step and row["mu"] in low_mu
-            )
-            for step in steps
-        ]
-        cost = [
-            next(float(row["mcot_plus_median"]) for row in mine  # type: ignore[arg-type]
-                 if row["steps"] == step and row["mu"] == dry_mu)
-            for step in steps
-        ]  # fmt: skip
+    for run in sorted({p.run for p in points}):
+        mine = [p for p in points if p.run == run]
+        steps = sorted({p.steps for p in mine})
+        rate = [statistics.mean(p.walk_rate for p in mine if p.steps == s and p.mu in low_mu)
+                for s in steps]  # fmt: skip
+        cost = [next(p.mcot_plus_median for p in mine if p.steps == s and p.mu == dry_mu)
+                for s in steps]  # fmt: skip
         if run == REFERENCE:
             for axis, value in ((edge, rate[0]), (dry, cost[0])):
                 axis.axhline(value, color="k", linestyle="--", label="reference (zero residual)")
             continue
-        group = run.split("/")[0]
-        style = {"color": colours[group], "marker": "o", "alpha": 0.8}
+        style = {"color": colours[run.split("/")[0]], "marker": "o", "alpha": 0.8}
         edge.plot([s / 1e6 for s in steps], rate, label=run, **style)
         dry.plot([s / 1e6 for s in steps], cost, label=run, **style)
-    edge.set(
-        xlabel="env steps (millions)",
-        ylabel="walk rate",
-        title=f"low friction (mu {', '.join(f'{m:g}' for m in low_mu)})",
-        ylim=(-0.05, 1.05),
-    )
+    low = ", ".join(f"{mu:g}" for mu in low_mu)
+    edge.set(xlabel="env steps (millions)", ylabel="walk rate", ylim=(-0.05, 1.05),
+             title=f"low friction (mu {low})")  # fmt: skip
     dry.set(xlabel="env steps (millions)", ylabel="MCOT+ (walking episodes, median)",
             title=f"dry ground (mu {dry_mu:g})")  # fmt: skip
     edge.legend(fontsize=7)
@@ -190,12 +190,12 @@ def main() -> None:
         seeds=tuple(range(args.first_seed, args.first_seed + args.seeds)),
     )
     outcome = evaluate(sweep, RunOptions(out=args.out, workers=args.workers, report=False))
-    rows = summarise(outcome.results, agents, low_mu, args.dry_mu)
+    points = summarise(outcome.results, agents, low_mu, args.dry_mu)
     with open(args.out / "sample_efficiency.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(handle, fieldnames=[f.name for f in fields(Point)])
         writer.writeheader()
-        writer.writerows(rows)
-    plot(rows, low_mu, args.dry_mu, args.out / "sample_efficiency.png")
+        writer.writerows(asdict(point) for point in points)
+    plot(points, low_mu, args.dry_mu, args.out / "sample_efficiency.png")
     print(f"wrote {args.out / 'sample_efficiency.csv'} and sample_efficiency.png")
 
 
