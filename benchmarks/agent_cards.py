@@ -1,16 +1,23 @@
-"""Write the shipped agents' evaluation into their cards, from an evaluation run's results.csv.
+"""Write the shipped agents' evaluation into their cards, from evaluation runs' results.csv.
 
 The learning results of the RL issue's protocol: 30 s episodes, seeds not used in training
-(training seeds count from 0; these from 1000), at least 20 seeds per grid mu, the slippery-0.30
-PD reference measured the same way. Produce the results with
+(training seeds count from 0; these from 1000), 20 seeds per grid mu, each agent's own PD
+reference (its gait, a zero residual) measured the same way. Produce the results with
 
-    python eval.py --agents reference-slippery,residual-ppo,residual-sac,torque-ppo \\
-        --controllers pd --gaits slippery-0.30 --seeds 20 --first-seed 1000 --out runs/eval-agents
+    python eval.py --agents reference-slippery,residual-ppo --controllers pd \
+        --gaits slippery-0.20-mu0.05 --mu 0.04,0.05,...,1.0 --seeds 20 --first-seed 1000 \
+        --out runs/eval-agents
+    python eval.py --agents residual-ppo --physics mujoco --mu 0.06,0.07,0.1,0.3,1.0 \
+        --seeds 20 --first-seed 1000 --out runs/eval-agents-mujoco
 
-then run ``python benchmarks/agent_cards.py runs/eval-agents``. Each card gets a table per grid mu
-(walk rate with its 95 % Wilson interval, MCOT+ median and interquartile range, mean speed) next
-to the reference's, and ``evaluation.json`` beside it keeps the same numbers for the test that
-re-runs a few of those episodes (tests/agents/test_shipped_cards.py).
+(further agents in runs of their own), then
+``python benchmarks/agent_cards.py runs/eval-agents ... --mujoco runs/eval-agents-mujoco ...``,
+with ``--command`` naming the commands and ``--section AGENT=FILE`` adding a markdown section
+(the seeds' table) to one card. Each card gets a table per grid mu (walk rate with its 95 %
+Wilson interval, MCOT+ median and interquartile range, mean speed) next to the reference's, the
+MuJoCo transfer table, and ``evaluation.json`` beside it keeps the same numbers, with the two grid
+mu the slow card test re-runs (tests/agents/test_shipped_cards.py). A hand-written "Known
+weaknesses" section is kept.
 """
 
 from __future__ import annotations
