@@ -13,6 +13,7 @@ are ``eval.py``'s own, copied from the run that measured the agents.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,6 +51,16 @@ ROWS = (
         "io",
     ),
     Row("`residual-ppo` (over the PD reference, blind to mu)", AGENTS_CSV, "residual-ppo"),
+    Row(
+        "`residual-ppo-estimate` (the same, observing its friction estimate)",
+        "benchmarks/results/agents/residual-ppo-estimate_results.csv",
+        "residual-ppo-estimate",
+    ),
+    Row(
+        "`torque-ppo` (plain PPO on the motors)",
+        "benchmarks/results/agents/torque-ppo_results.csv",
+        "torque-ppo",
+    ),
 )
 
 
@@ -71,11 +82,15 @@ def table(rows: tuple[Row, ...] = ROWS) -> str:
         summary = seed_table(results)
         lowest = "none" if summary.lowest_walkable_mu is None else f"{summary.lowest_walkable_mu:g}"
         episodes = max(summary.episodes.values())
-        lines.append(
-            f"| {row.label} | {lowest} | {summary.dry_speed_mps:.3f} | "
-            f"{summary.dry_mcot_plus:.3f} | [{episodes} seeds per mu]({row.results}) |"
-        )
+        speed, cost = (_figure(v) for v in (summary.dry_speed_mps, summary.dry_mcot_plus))
+        source = f"[{episodes} seeds per mu]({row.results})"
+        lines.append(f"| {row.label} | {lowest} | {speed} | {cost} | {source} |")
     return "\n".join(lines)
+
+
+def _figure(value: float) -> str:
+    """Three decimals; a dash where no episode walked (no speed or cost of walking)."""
+    return f"{value:.3f}" if math.isfinite(value) else "-"
 
 
 def with_table(text: str, rows: tuple[Row, ...] = ROWS) -> str:
