@@ -124,35 +124,38 @@ def summarise(
 
 
 def plot(points: list[Point], low_mu: list[float], dry_mu: float, path: Path) -> None:
-    """Walk rate at the edge (mean over ``low_mu``) and dry-ground MCOT+ against env steps."""
+    """One panel per low-friction mu (walk rate), then dry ground's walk rate and MCOT+, against
+    env steps: a line per run, coloured by its group, the reference dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, (edge, dry) = plt.subplots(1, 2, figsize=(10, 4))
+    panels = [(mu, "walk_rate", f"walk rate at mu {mu:g}") for mu in (*low_mu, dry_mu)]
+    panels.append((dry_mu, "mcot_plus_median", f"MCOT+ at mu {dry_mu:g} (walking episodes)"))
+    figure, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.6))
     groups = sorted({p.run.split("/")[0] for p in points if p.run != REFERENCE})
     colours = {group: f"C{index}" for index, group in enumerate(groups)}
-    for run in sorted({p.run for p in points}):
-        mine = [p for p in points if p.run == run]
-        steps = sorted({p.steps for p in mine})
-        rate = [statistics.mean(p.walk_rate for p in mine if p.steps == s and p.mu in low_mu)
-                for s in steps]  # fmt: skip
-        cost = [next(p.mcot_plus_median for p in mine if p.steps == s and p.mu == dry_mu)
-                for s in steps]  # fmt: skip
-        if run == REFERENCE:
-            for axis, value in ((edge, rate[0]), (dry, cost[0])):
-                axis.axhline(value, color="k", linestyle="--", label="reference (zero residual)")
-            continue
-        style = {"color": colours[run.split("/")[0]], "marker": "o", "alpha": 0.8}
-        edge.plot([s / 1e6 for s in steps], rate, label=run, **style)
-        dry.plot([s / 1e6 for s in steps], cost, label=run, **style)
-    low = ", ".join(f"{mu:g}" for mu in low_mu)
-    edge.set(xlabel="env steps (millions)", ylabel="walk rate", ylim=(-0.05, 1.05),
-             title=f"low friction (mu {low})")  # fmt: skip
-    dry.set(xlabel="env steps (millions)", ylabel="MCOT+ (walking episodes, median)",
-            title=f"dry ground (mu {dry_mu:g})")  # fmt: skip
-    edge.legend(fontsize=7)
+    markers = "osD^v<>"
+    for axis, (mu, field, title) in zip(axes, panels, strict=True):
+        for index, run in enumerate(sorted({p.run for p in points})):
+            mine = sorted((p for p in points if p.run == run and p.mu == mu), key=lambda p: p.steps)
+            values = [getattr(p, field) for p in mine]
+            if run == REFERENCE:
+                axis.axhline(values[0], color="k", linestyle="--", label="reference")
+                continue
+            axis.plot(
+                [p.steps / 1e6 for p in mine],
+                values,
+                color=colours[run.split("/")[0]],
+                marker=markers[index % len(markers)],
+                alpha=0.8,
+                label=run,
+            )
+        axis.set(xlabel="env steps (millions)", title=title)
+        if field == "walk_rate":
+            axis.set_ylim(-0.05, 1.05)
+    axes[0].legend(fontsize=7)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)
