@@ -29,7 +29,6 @@ def test_the_readme_links_every_page():
     assert all(f"(docs/{page.name})" in readme for page in PAGES)
 
 
-@pytest.mark.filterwarnings("ignore:.*is out of date")  # (the shipped agents' env is v1)
 @pytest.mark.parametrize(
     ("page", "number", "code"), BLOCKS, ids=[f"{page}:{number}" for page, number, _ in BLOCKS]
 )

@@ -17,7 +17,6 @@ def test_the_readme_has_python_to_run():
     assert BLOCKS
 
 
-@pytest.mark.filterwarnings("ignore:.*is out of date")  # (the shipped agents' env is v1)
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
 def test_a_readme_code_block_runs(index, capsys):
     exec(compile(BLOCKS[index], f"README.md block {index + 1}", "exec"), {"__name__": "readme"})

@@ -159,7 +159,6 @@ def test_shipped_agents_lists_the_exported_folders(trained, tmp_path):
     )
 
 
-@pytest.mark.filterwarnings("ignore:.*is out of date")  # (trained on v1, evaluated there)
 @pytest.mark.parametrize("agent", shipped_agents(), ids=lambda agent: agent.name)
 def test_the_shipped_agents_load_without_unpickling_and_act_in_their_env(agent, monkeypatch):
     assert (agent.path / "card.md").is_file()
