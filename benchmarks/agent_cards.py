@@ -1,6 +1,6 @@
 """Write the shipped agents' evaluation into their cards, from evaluation runs' results.csv.
 
-The learning results of the RL issue's protocol: 30 s episodes, seeds not used in training
+The learning results of the agents' protocol: 30 s episodes, seeds not used in training
 (training seeds count from 0; these from 1000), 20 seeds per grid mu, each agent's own PD
 reference (its gait, a zero residual) measured the same way. Produce the results with
 

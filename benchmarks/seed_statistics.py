@@ -14,9 +14,9 @@ training seed (each with the reference measured on the same episodes), this writ
         --run seed1=runs/eval-seed1/results.csv --run seed2=runs/eval-seed2/results.csv \\
         --out benchmarks/results/agents/residual-ppo_seeds.md
 
-"Walkable" is the reference's criterion of the RL issue: at least 95 % of a grid mu's episodes
-walk (SPEC section 5). The lowest walkable mu is the lowest such grid mu; a seed with none
-ranks last.
+"Walkable" is the reference's criterion of the agents' protocol: at least 95 % of a grid mu's
+episodes walk (`slippery_biped_env.metrics.walks`). The lowest walkable mu is the lowest such
+grid mu; a seed with none ranks last.
 """
 
 from __future__ import annotations
