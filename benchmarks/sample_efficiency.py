@@ -131,13 +131,13 @@ def plot(points: list[Point], low_mu: list[float], dry_mu: float, path: Path) ->
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = [(mu, "walk_rate", f"walk rate at mu {mu:g}") for mu in (*low_mu, dry_mu)]
-    panels.append((dry_mu, "mcot_plus_median", f"MCOT+ at mu {dry_mu:g} (walking episodes)"))
+    panels = [(mu, "walk_rate", f"mu {mu:g}", "walk rate") for mu in (*low_mu, dry_mu)]
+    panels.append((dry_mu, "mcot_plus_median", f"mu {dry_mu:g}", "MCOT+ (walking episodes)"))
     figure, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.6))
     groups = sorted({p.run.split("/")[0] for p in points if p.run != REFERENCE})
     colours = {group: f"C{index}" for index, group in enumerate(groups)}
     markers = "osD^v<>"
-    for axis, (mu, field, title) in zip(axes, panels, strict=True):
+    for axis, (mu, field, title, ylabel) in zip(axes, panels, strict=True):
         for index, run in enumerate(sorted({p.run for p in points})):
             mine = sorted((p for p in points if p.run == run and p.mu == mu), key=lambda p: p.steps)
             values = [getattr(p, field) for p in mine]
@@ -152,7 +152,7 @@ def plot(points: list[Point], low_mu: list[float], dry_mu: float, path: Path) ->
                 alpha=0.8,
                 label=run,
             )
-        axis.set(xlabel="env steps (millions)", title=title)
+        axis.set(xlabel="env steps (millions)", ylabel=ylabel, title=title)
         if field == "walk_rate":
             axis.set_ylim(-0.05, 1.05)
     axes[0].legend(fontsize=7)
