@@ -74,10 +74,18 @@ class RunCheckpoints:
     def __init__(self, folder: Path):
         self.folder = Path(folder)
 
+    def by_steps(self) -> dict[int, Path]:
+        """The complete checkpoints (a state file written last), by their env steps, in order."""
+        found = {
+            int(path.name.removeprefix("step_")): path
+            for path in self.folder.glob("step_*")
+            if (path / STATE_FILE).is_file()
+        }
+        return dict(sorted(found.items()))
+
     def latest(self) -> Path | None:
         """The complete checkpoint with the most steps, or None."""
-        found = [p for p in self.folder.glob("step_*") if (p / STATE_FILE).is_file()]
-        return max(found, key=lambda p: int(p.name.removeprefix("step_")), default=None)
+        return next(reversed(self.by_steps().values()), None)
 
     def save(self, model: BaseAlgorithm, state: dict[str, Any]) -> Path:
         """Saves ``model`` (with its VecNormalize and, if off-policy, replay buffer) and ``state``

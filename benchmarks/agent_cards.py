@@ -31,12 +31,11 @@ from pathlib import Path
 
 from agents import shipped_agents
 from agents.cards import write_card
+from evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
 from evaluation.stats import median_iqr, wilson_interval
 from slippery_biped_env.envs import EPISODE_SECONDS
 from slippery_biped_env.gait.library import load_gait
 from slippery_biped_env.metrics import WALKABLE_RATE
-
-REFERENCE = "reference-slippery"
 
 
 def _stats(rows: list[dict[str, str]]) -> dict[str, float]:

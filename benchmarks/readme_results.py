@@ -18,6 +18,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from evaluation.policies import SLIPPERY_REFERENCE
 from evaluation.results import read_results
 from evaluation.seeds import seed_table
 
@@ -37,7 +38,7 @@ class Row:
 
 AGENTS_CSV = "benchmarks/results/agents/residual-ppo_and_reference_results.csv"
 ROWS = (
-    Row("PD reference, `slippery-0.20-mu0.05`", AGENTS_CSV, "reference-slippery", "pd"),
+    Row("PD reference, `slippery-0.20-mu0.05`", AGENTS_CSV, SLIPPERY_REFERENCE, "pd"),
     Row(
         "PD reference, `adaptive-0.20` (on its friction estimate)",
         "benchmarks/results/lowmu/adaptive-0.20_pd_margin_results.csv",

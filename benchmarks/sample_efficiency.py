@@ -29,23 +29,13 @@ from pathlib import Path
 
 from agents.envs import make_vec_env
 from agents.exported import CONFIG_FILE, export_policy
-from agents.resume import STATE_FILE, RunCheckpoints
+from agents.resume import RunCheckpoints
 from evaluation.harness import RunOptions, evaluate
+from evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
 from evaluation.results import EpisodeResult
 from evaluation.sweep import Sweep
 
-REFERENCE = "reference-slippery"
 STEP_PREFIX = "step_"
-
-
-def checkpoint_steps(run_dir: Path) -> dict[int, Path]:
-    """The complete checkpoints of a run, by their env steps."""
-    checkpoints = RunCheckpoints(run_dir / "checkpoints")
-    found = {}
-    for path in checkpoints.folder.glob(f"{STEP_PREFIX}*"):
-        if (path / STATE_FILE).is_file():
-            found[int(path.name.removeprefix(STEP_PREFIX))] = path
-    return dict(sorted(found.items()))
 
 
 def export_checkpoint(run_dir: Path, checkpoint: Path, steps: int) -> Path:
@@ -178,7 +168,7 @@ def main() -> None:
     for label, run_dir in _runs(args.run).items():
         config = json.loads((run_dir / "config.json").read_text())
         gaits.add(config["env_kwargs"]["gait"])
-        for steps, checkpoint in checkpoint_steps(run_dir).items():
+        for steps, checkpoint in RunCheckpoints(run_dir / "checkpoints").by_steps().items():
             if steps % args.every == 0:
                 folder = export_checkpoint(run_dir, checkpoint, steps)
                 agents[str(folder)] = (label, steps)

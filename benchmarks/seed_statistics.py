@@ -28,11 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
+from evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
 from evaluation.results import EpisodeResult, read_results
 from evaluation.seeds import SeedTable, median_seed, rank, seed_table
 from evaluation.stats import stratified_bootstrap_interval
 
-REFERENCE = "reference-slippery"
 #: The low-friction grid mu whose walk rates get an IQM of their own: pooled with the rest, the
 #: trimmed mean would cut exactly the cells where the seeds differ.
 EDGE_MU = 0.1

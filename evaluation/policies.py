@@ -44,6 +44,9 @@ ADAPTIVE_REFERENCES = {
 #: The reference agents: one per gait family (the family is the part after the dash), then the
 #: adaptive ones.
 REFERENCE_AGENTS = (*(f"reference-{family}" for family in FAMILIES), *ADAPTIVE_REFERENCES)
+#: The reference on the slippery gaits: what a residual agent over a slippery gait is measured
+#: against (a zero residual on its own gait).
+SLIPPERY_REFERENCE = "reference-slippery"
 _ENV_DEFAULTS = {
     name: parameter.default
     for name, parameter in inspect.signature(SlipperyBipedEnv.__init__).parameters.items()
