@@ -5,7 +5,7 @@ across friction and speed, the paper's claims reproduced, tables, figures (``--h
     python eval.py --quick      # a small one
     python eval.py --resume runs/eval-20261214-120000   # finish an interrupted run
 
-The harness is the ``evaluation`` package; this script is its command line.
+The harness is the ``slippery_biped_env.evaluation`` package; this script is its command line.
 """
 
 import os
@@ -14,7 +14,7 @@ import sys
 if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
     os.environ["MUJOCO_GL"] = "egl"  # headless: render offscreen; must precede importing MuJoCo
 
-from evaluation.cli import main
+from slippery_biped_env.evaluation.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -12,11 +12,13 @@ tb/ (TensorBoard: SB3's losses plus fall rate, MCOT+, speed, slip per step and t
 reasons), checkpoints/step_<N>/ (every --checkpoint-every steps and on SIGINT/SIGTERM, which
 end the run after the current rollout) and, when training completes, policy/: the policy as
 safetensors + JSON with its card and learning curves, loadable without unpickling by
-agents.exported.load_policy. With --export-shipped it is also written to
-agents/shipped/<agent>/. Every agent's defaults live in agents.builders.AGENTS.
+slippery_biped_env.agents.exported.load_policy. With --export-shipped it is also written to
+slippery_biped_env/agents/shipped/<agent>/. Every agent's defaults live in
+slippery_biped_env.agents.builders.AGENTS.
 
 With --seeds, each seed is a training of its own in <run-dir>/seed<N>, run as parallel tasks by
-eval.py's executors (evaluation.executors): a pool of local processes, --workers at a time, or
+eval.py's executors (slippery_biped_env.evaluation.executors): a pool of local processes, --workers
+at a time, or
 Ray tasks with --executor ray (--address for a cluster whose nodes have this package). A signal
 stops every training at its next rollout with a checkpoint; resuming with the same --seeds and
 the same --run-dir goes on with the seeds that did not finish.
@@ -42,15 +44,21 @@ import tyro
 from stable_baselines3.common.callbacks import CallbackList
 
 import slippery_biped_env
-from agents.builders import AGENTS, agent_name, build_model, hyperparameters, steps_per_rollout
-from agents.callbacks import WalkingMetricsCallback
-from agents.cards import write_card
-from agents.curves import export_learning_curves
-from agents.envs import FrictionBands, make_vec_env
-from agents.exported import SHIPPED_DIR, export_policy
-from agents.regulariser import BehaviourCloningLogger, BehaviourCloningTerm
-from agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
-from agents.warm_start import clone_into, expert_rollouts
+from slippery_biped_env.agents.builders import (
+    AGENTS,
+    agent_name,
+    build_model,
+    hyperparameters,
+    steps_per_rollout,
+)
+from slippery_biped_env.agents.callbacks import WalkingMetricsCallback
+from slippery_biped_env.agents.cards import write_card
+from slippery_biped_env.agents.curves import export_learning_curves
+from slippery_biped_env.agents.envs import FrictionBands, make_vec_env
+from slippery_biped_env.agents.exported import SHIPPED_DIR, export_policy
+from slippery_biped_env.agents.regulariser import BehaviourCloningLogger, BehaviourCloningTerm
+from slippery_biped_env.agents.resume import CheckpointCallback, GracefulStop, RunCheckpoints
+from slippery_biped_env.agents.warm_start import clone_into, expert_rollouts
 from slippery_biped_env.envs import LATEST_ENV_ID
 
 #: First episode seed of the warm start's demonstrations (training episodes count from --seed,
@@ -82,10 +90,12 @@ class Args:
     """instead of --friction's range, hold friction bands at fixed shares of the episodes, as a
     JSON list of [low, high, share] (shares summing to 1; mu log-uniform inside a band), e.g.
     '[[0.05, 0.1, 0.4], [0.1, 0.3, 0.3], [0.3, 1.0, 0.3]]' keeps 40 % of the episodes at the
-    low-friction edge (agents.envs.FrictionBands); each episode's band is in its summary"""
+    low-friction edge (slippery_biped_env.agents.envs.FrictionBands); each episode's band is in its
+    summary"""
     warm_start: Literal["none", "io"] = "none"
     """kick-start a residual agent by cloning this reference controller's residual over the env's
-    own (agents.warm_start): 'io' makes a PD-residual agent start out walking like IO does"""
+    own (slippery_biped_env.agents.warm_start): 'io' makes a PD-residual agent start out walking
+    like IO does"""
     warm_start_steps: int = 20_000
     """env steps of expert demonstrations for --warm-start (apart from --total-timesteps, which
     counts the RL steps)"""
@@ -93,7 +103,8 @@ class Args:
     """weight of a behaviour-cloning term that holds the --bc-expert's skill at low friction while
     RL refines the rest: every actor update also minimises bc_weight x the mean squared error
     between the policy's deterministic action and the expert's residual, on demonstrations drawn
-    once at --bc-friction (agents.regulariser; TensorBoard: regulariser/bc_mse); 0: off"""
+    once at --bc-friction (slippery_biped_env.agents.regulariser; TensorBoard: regulariser/bc_mse);
+    0: off"""
     bc_expert: Literal["io", "pd"] = "io"
     """the demonstrator of --bc-weight: this reference controller acting through the env's own
     ('pd' over the env's PD reference is a zero residual: it holds the reference's own walking
@@ -136,9 +147,10 @@ class Args:
     episodes as 'dummy', single envs in this process, with less per-step overhead); 'subproc',
     one worker process each"""
     export_shipped: bool = False
-    """also export the final policy into agents/shipped/<name>/ (package data)"""
+    """also export the final policy into slippery_biped_env/agents/shipped/<name>/ (package data)"""
     name: Annotated[str | None, _default("the agent's, e.g. residual-ppo")] = None
-    """the exported policy's name, and its folder under agents/shipped/: a variant of an agent
+    """the exported policy's name, and its folder under slippery_biped_env/agents/shipped/: a
+    variant of an agent
     (say, one that observes the friction estimate) ships beside it; may be given on --resume"""
     progress_bar: bool = True
     """show a progress bar"""
@@ -315,7 +327,8 @@ def configure(args: Args) -> tuple[dict[str, Any], Path | None]:
 
 
 def warm_start(model: Any, config: dict[str, Any], progress_bar: bool) -> float:
-    """Clone the expert's residual into the fresh ``model`` (:mod:`agents.warm_start`); returns
+    """Clone the expert's residual into the fresh ``model``
+    (:mod:`slippery_biped_env.agents.warm_start`); returns
     the fit's final mean squared error (actions in [-1, 1])."""
     expert, steps = config["warm_start"]["expert"], config["warm_start"]["steps"]
     demonstrations = expert_rollouts(
@@ -332,7 +345,8 @@ def warm_start(model: Any, config: dict[str, Any], progress_bar: bool) -> float:
 
 
 def regularise(model: Any, config: dict[str, Any], progress_bar: bool) -> BehaviourCloningTerm:
-    """Attach the behaviour-cloning term to ``model`` (:mod:`agents.regulariser`), on
+    """Attach the behaviour-cloning term to ``model``
+    (:mod:`slippery_biped_env.agents.regulariser`), on
     demonstrations drawn at the configured friction (the same ones on every resume)."""
     settings = config["regulariser"]
     low, high = settings["friction"]
@@ -392,7 +406,9 @@ def _train_seed(args: Args) -> tuple[int, int]:
 
 def train_seeds(args: Args) -> int:
     """Every seed's training (:func:`seed_runs`) as parallel tasks; 0 if all finished."""
-    from evaluation.executors import executor_for  # (the executors eval.py runs episodes with)
+    from slippery_biped_env.evaluation.executors import (
+        executor_for,  # (the executors eval.py runs episodes with)
+    )
 
     try:
         runs = seed_runs(args)

@@ -1,4 +1,5 @@
-"""Write the shipped agents' evaluation into their cards, from evaluation runs' results.csv.
+"""Write the shipped agents' evaluation into their cards, from slippery_biped_env.evaluation runs'
+results.csv.
 
 The learning results of the agents' protocol: 30 s episodes, seeds not used in training
 (training seeds count from 0; these from 1000), 20 seeds per grid mu, each agent's own PD
@@ -29,11 +30,11 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
-from agents import shipped_agents
-from agents.cards import write_card
-from evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
-from evaluation.stats import median_iqr, wilson_interval
+from slippery_biped_env.agents import shipped_agents
+from slippery_biped_env.agents.cards import write_card
 from slippery_biped_env.envs import EPISODE_SECONDS
+from slippery_biped_env.evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
+from slippery_biped_env.evaluation.stats import median_iqr, wilson_interval
 from slippery_biped_env.gait.library import load_gait
 from slippery_biped_env.metrics import WALKABLE_RATE
 

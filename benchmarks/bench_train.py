@@ -1,6 +1,7 @@
 """SB3 PPO training throughput (env steps per second) on SlipperyBiped against Walker2d-v5.
 
-Both run residual PPO's settings from ``agents.builders`` (n_envs, network, n_steps, batch size,
+Both run residual PPO's settings from ``slippery_biped_env.agents.builders`` (n_envs, network,
+n_steps, batch size,
 epochs), the same wrappers (SB3's Monitor, a DummyVecEnv, VecNormalize on observations) and one
 torch thread, in this process. Their rollouts alternate (one of each, then again), so a machine
 that other jobs share slows both alike. Each rollout is collected and learned from, as in
@@ -10,7 +11,8 @@ env costs PPO no more than Walker2d does; the target is at least 1.2. SB3's own 
 bounds that ratio, so the env's share of PPO's step time is reported too: the same vectorised
 envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's time. A
 third row runs SlipperyBiped as ``train.py`` now steps it: one batched VectorEnv behind
-``agents.envs.VectorEnvAdapter`` (``agents.envs.make_vec_env``, with its episode summaries).
+``slippery_biped_env.agents.envs.VectorEnvAdapter``
+(``slippery_biped_env.agents.envs.make_vec_env``, with its episode summaries).
 
 Run: ``python benchmarks/bench_train.py [--rollouts 3] [--n-envs 4]``.
 """
@@ -26,8 +28,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
-from agents import envs as training_envs
-from agents.builders import AGENTS, build_model
+from slippery_biped_env.agents import envs as training_envs
+from slippery_biped_env.agents.builders import AGENTS, build_model
 from slippery_biped_env.envs import LATEST_ENV_ID
 
 AGENT = "residual-ppo"

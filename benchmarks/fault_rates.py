@@ -35,10 +35,10 @@ import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
-from evaluation.episode import play_episode
 from slippery_biped_env.control import REFERENCE_CONTROLLERS
 from slippery_biped_env.envs import DEFAULT_CONTROL_PERIOD_S, EPISODE_SECONDS, LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.evaluation.episode import play_episode
 
 SCENARIOS: dict[str, dict[str, Any]] = {
     "exploration": {

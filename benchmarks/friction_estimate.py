@@ -23,9 +23,9 @@ import math
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
-from evaluation.episode import play_episode
-from evaluation.gait_ranges import MU_GRID  # the library's friction grid
-from evaluation.runner import make_env
+from slippery_biped_env.evaluation.episode import play_episode
+from slippery_biped_env.evaluation.gait_ranges import MU_GRID  # the library's friction grid
+from slippery_biped_env.evaluation.runner import make_env
 from slippery_biped_env.policy import ReferencePolicy
 
 #: Dry ground onto a 2 m ice patch 1.5 m ahead, then dry ground again (the transitions layout).

@@ -27,7 +27,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from evaluation.gait_ranges import (
+from slippery_biped_env.envs import EPISODE_SECONDS
+from slippery_biped_env.evaluation.gait_ranges import (
     CONTROLLERS,
     FIRST_SEED,
     MU_GRID,
@@ -37,7 +38,6 @@ from evaluation.gait_ranges import (
     record,
     report,
 )
-from slippery_biped_env.envs import EPISODE_SECONDS
 from slippery_biped_env.gait.library import INDEX_PATH
 
 

@@ -3,7 +3,8 @@
 Each row is one policy (a shipped agent, or a reference controller on a gait), read from a
 ``results.csv`` that ``eval.py`` wrote and that is kept under ``benchmarks/results/``: the lowest
 grid mu at which it walks in at least 95 % of episodes (as the RL protocol defines it,
-:mod:`evaluation.seeds`), and its speed and MCOT+ on dry ground. The figures beside the table
+:mod:`slippery_biped_env.evaluation.seeds`), and its speed and MCOT+ on dry ground. The figures
+beside the table
 are ``eval.py``'s own, copied from the run that measured the agents.
 
     python benchmarks/readme_results.py            # rewrite the README's table
@@ -18,9 +19,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from evaluation.policies import SLIPPERY_REFERENCE
-from evaluation.results import read_results
-from evaluation.seeds import seed_table
+from slippery_biped_env.evaluation.policies import SLIPPERY_REFERENCE
+from slippery_biped_env.evaluation.results import read_results
+from slippery_biped_env.evaluation.seeds import seed_table
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

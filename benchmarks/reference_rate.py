@@ -4,7 +4,8 @@ For the sticky-0.30 and slippery-0.30 gaits under PD and IO, zero residual, this
 allowed rate (its period divides the 10 ms control period and is a whole number of MuJoCo's
 0.5 ms steps: 100, 200, 400, 500, 1000, 2000 Hz; 4000 Hz on the hybrid physics only, as the
 comparison for 1000 Hz) and the continuous controller, over a friction grid with 10 seeds per
-mu, and measures what the evaluation harness measures (:func:`evaluation.runner.run_episode`):
+mu, and measures what the evaluation harness measures
+(:func:`slippery_biped_env.evaluation.runner.run_episode`):
 walking, mean speed, MCOT+ and slip per step over the steady window.
 
 A rate R qualifies when, against the next allowed rate at least 4x higher:
@@ -45,9 +46,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from evaluation.runner import run_chunk
-from evaluation.sweep import EpisodeSpec, frozen_kwargs
 from slippery_biped_env.envs import LATEST_ENV_ID
+from slippery_biped_env.evaluation.runner import run_chunk
+from slippery_biped_env.evaluation.sweep import EpisodeSpec, frozen_kwargs
 from slippery_biped_env.gait.library import load_gait
 
 GAITS = ("sticky-0.30", "slippery-0.30")

@@ -27,13 +27,13 @@ from collections import defaultdict
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
-from agents.envs import make_vec_env
-from agents.exported import CONFIG_FILE, export_policy
-from agents.resume import RunCheckpoints
-from evaluation.harness import RunOptions, evaluate
-from evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
-from evaluation.results import EpisodeResult
-from evaluation.sweep import Sweep
+from slippery_biped_env.agents.envs import make_vec_env
+from slippery_biped_env.agents.exported import CONFIG_FILE, export_policy
+from slippery_biped_env.agents.resume import RunCheckpoints
+from slippery_biped_env.evaluation.harness import RunOptions, evaluate
+from slippery_biped_env.evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
+from slippery_biped_env.evaluation.results import EpisodeResult
+from slippery_biped_env.evaluation.sweep import Sweep
 
 STEP_PREFIX = "step_"
 

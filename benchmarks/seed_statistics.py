@@ -8,7 +8,7 @@ training seed (each with the reference measured on the same episodes), this writ
   seed among them, the one to ship;
 - the interquartile mean over the per-(seed, mu) walk rates and, separately, over the per-seed
   dry-ground MCOT+ (the median of its walking episodes), each with a 95 % stratified bootstrap
-  interval (Agarwal et al. 2021; :mod:`evaluation.stats`).
+  interval (Agarwal et al. 2021; :mod:`slippery_biped_env.evaluation.stats`).
 
     python benchmarks/seed_statistics.py --run seed0=runs/eval-seed0/results.csv \\
         --run seed1=runs/eval-seed1/results.csv --run seed2=runs/eval-seed2/results.csv \\
@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
-from evaluation.results import EpisodeResult, read_results
-from evaluation.seeds import SeedTable, median_seed, rank, seed_table
-from evaluation.stats import stratified_bootstrap_interval
+from slippery_biped_env.evaluation.policies import SLIPPERY_REFERENCE as REFERENCE
+from slippery_biped_env.evaluation.results import EpisodeResult, read_results
+from slippery_biped_env.evaluation.seeds import SeedTable, median_seed, rank, seed_table
+from slippery_biped_env.evaluation.stats import stratified_bootstrap_interval
 
 #: The low-friction grid mu whose walk rates get an IQM of their own: pooled with the rest, the
 #: trimmed mean would cut exactly the cells where the seeds differ.

@@ -18,8 +18,8 @@ import time
 import gymnasium as gym
 
 import slippery_biped_env  # noqa: F401  (registers SlipperyBiped-v0)
-from evaluation.episode import play_episode
 from slippery_biped_env.envs import ENV_ID
+from slippery_biped_env.evaluation.episode import play_episode
 from slippery_biped_env.gait.poincare import NoConsistentStart
 from slippery_biped_env.policy import ReferencePolicy
 

@@ -43,10 +43,10 @@ import numpy as np
 from tqdm import tqdm
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
-from evaluation.episode import play_episode
 from slippery_biped_env.atomic import write_text
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
+from slippery_biped_env.evaluation.episode import play_episode
 from slippery_biped_env.gait import shipped_gaits
 from slippery_biped_env.hybrid import FAULT_REASONS
 

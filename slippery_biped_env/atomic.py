@@ -9,7 +9,7 @@ atomic) and is moved onto the target only once it is complete and flushed to dis
 
 Temporary names start with a dot and contain ``.tmp`` (``.NAME.XXXXXXXX.tmp.EXT``), so globs for
 finished files skip them and a cleaner can find what a killed writer left behind
-(``evaluation.harness`` removes ``.*.tmp*``).
+(``slippery_biped_env.evaluation.harness`` removes ``.*.tmp*``).
 
 This module imports nothing of the package, so every layer may use it.
 """

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("slippery_biped_env", "agents")
+#: The one top-level name the wheel installs (the agents and the harness are its subpackages).
+PACKAGE = "slippery_biped_env"
 
 #: Run from the installed copy, outside the repository: makes and steps the default env.
 _CHILD = """
@@ -32,6 +33,10 @@ observation, info = env.reset(seed=0)
 for _ in range(20):
     observation, reward, terminated, truncated, info = env.step(np.zeros(4))
     assert not terminated, info["termination_reason"]
+from slippery_biped_env.agents import shipped_agents
+from slippery_biped_env.evaluation.policies import available_agents
+assert {agent.name for agent in shipped_agents()} <= {c.name for c in available_agents()}
+print(" ".join(agent.name for agent in shipped_agents()))
 print("walked", info["x_position"])
 """
 
@@ -73,7 +78,7 @@ def test_every_data_file_of_the_packages_is_in_the_wheel(wheel):
     data = {
         name.as_posix()
         for name in _source_files()
-        if name.parts[0] in PACKAGES and name.suffix != ".py" and name.name != ".gitkeep"
+        if name.parts[0] == PACKAGE and name.suffix != ".py" and name.name != ".gitkeep"
     }
     assert any(name.endswith(".json") for name in data)  # the gait library is among them
     with zipfile.ZipFile(wheel) as archive:
@@ -104,9 +109,42 @@ def test_the_default_env_makes_and_steps_from_an_installed_wheel(wheel, tmp_path
         check=False,
     )
     assert result.returncode == 0, result.stderr
-    location, gaits, walked = result.stdout.splitlines()[-3:]
+    location, gaits, agents, walked = result.stdout.splitlines()[-4:]
     assert Path(location).is_relative_to(target)
     assert "slippery-0.30" in gaits.split() and len(gaits.split()) == len(
         [p for p in (ROOT / "slippery_biped_env/gait/library").glob("*.json") if p.stem != "index"]
     )
     assert float(walked.split()[1]) > -0.2
+    shipped = ROOT / PACKAGE / "agents" / "shipped"
+    assert sorted(agents.split()) == sorted(p.name for p in shipped.iterdir() if p.is_dir())
+
+
+def test_the_wheel_installs_one_top_level_name(wheel):
+    """``agents`` and ``evaluation`` are taken on the package index: neither is installed."""
+    with zipfile.ZipFile(wheel) as archive:
+        tops = {name.split("/")[0] for name in archive.namelist()}
+    assert {top for top in tops if not top.endswith(".dist-info")} == {PACKAGE}
+
+
+def test_the_checkouts_agents_link_imports_with_a_deprecation_warning():
+    """The layout's top-level ``agents/`` is the package itself, and its old import name warns."""
+    assert (ROOT / "agents").resolve() == (ROOT / PACKAGE / "agents").resolve()
+    script = (
+        "import warnings\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        "    import agents\n"
+        "print(agents.shipped_agents()[0].name)\n"
+        "print(any('is slippery_biped_env.agents' in str(w.message) for w in caught))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split()[-1] == "True"

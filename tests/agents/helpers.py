@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from agents.builders import build_model
-from agents.envs import make_vec_env
+from slippery_biped_env.agents.builders import build_model
+from slippery_biped_env.agents.envs import make_vec_env
 from slippery_biped_env.envs import LATEST_ENV_ID
 
 #: Hyperparameters that make a model learn something in a few hundred steps.

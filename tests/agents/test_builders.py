@@ -7,9 +7,14 @@ import numpy as np
 import pytest
 import torch
 
-from agents import ReferencePolicy
-from agents.builders import AGENTS, agent_name, hyperparameters, steps_per_rollout
-from agents.exported import SB3Agent
+from slippery_biped_env.agents import ReferencePolicy
+from slippery_biped_env.agents.builders import (
+    AGENTS,
+    agent_name,
+    hyperparameters,
+    steps_per_rollout,
+)
+from slippery_biped_env.agents.exported import SB3Agent
 from slippery_biped_env.envs import LATEST_ENV_ID
 from tests.agents.helpers import tiny_model
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from stable_baselines3.common.logger import configure
 
-from agents.callbacks import WalkingMetricsCallback, mu_band
-from agents.envs import SUMMARY_KEY, EpisodeSummary, episode_outcome
+from slippery_biped_env.agents.callbacks import WalkingMetricsCallback, mu_band
+from slippery_biped_env.agents.envs import SUMMARY_KEY, EpisodeSummary, episode_outcome
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.task import FALL_REASONS
 from slippery_biped_env.hybrid import FAULT_REASONS

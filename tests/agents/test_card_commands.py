@@ -2,7 +2,8 @@
 
 The command is parsed by ``train.py`` itself and resolved without training (a dry run): the
 agent, env, friction bands, regulariser, budget and hyperparameters it would train with must be
-those recorded beside the weights, and so must the recipe in ``agents.builders.AGENTS``.
+those recorded beside the weights, and so must the recipe in
+``slippery_biped_env.agents.builders.AGENTS``.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ import pytest
 import tyro
 
 import train
-from agents import shipped_agents
-from agents.builders import AGENTS, hyperparameters
+from slippery_biped_env.agents import shipped_agents
+from slippery_biped_env.agents.builders import AGENTS, hyperparameters
 
 SHIPPED = shipped_agents()
 

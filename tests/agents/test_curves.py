@@ -6,7 +6,12 @@ import csv
 
 from torch.utils.tensorboard import SummaryWriter
 
-from agents.curves import CURVES_CSV, CURVES_PNG, export_learning_curves, read_scalars
+from slippery_biped_env.agents.curves import (
+    CURVES_CSV,
+    CURVES_PNG,
+    export_learning_curves,
+    read_scalars,
+)
 
 
 def _write_run(run_dir, points):

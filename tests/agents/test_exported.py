@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import torch
 
-from agents import ShippedAgent, shipped_agents
-from agents.exported import (
+from slippery_biped_env.agents import ShippedAgent, shipped_agents
+from slippery_biped_env.agents.exported import (
     CONFIG_FILE,
     WEIGHTS_FILE,
     SB3Agent,

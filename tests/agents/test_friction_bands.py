@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.envs import FrictionBands
+from slippery_biped_env.agents.envs import FrictionBands
 from slippery_biped_env.envs import LATEST_ENV_ID
 
 BANDS = ((0.05, 0.1, 0.5), (0.1, 0.3, 0.3), (0.3, 1.0, 0.2))
@@ -61,7 +61,7 @@ def test_bad_bands_are_named(bands, match):
 def test_training_envs_draw_from_the_bands_and_summarise_the_band():
     """train.py's --friction-bands reaches every env of the vector (make_vec_env), and each
     finished episode's summary names its band for the TensorBoard shares."""
-    from agents.envs import SUMMARY_KEY, make_vec_env
+    from slippery_biped_env.agents.envs import SUMMARY_KEY, make_vec_env
 
     kwargs = {"friction": [0.05, 1.0], "max_episode_steps": 20}  # (episodes of 0.2 s)
     venv = make_vec_env(LATEST_ENV_ID, kwargs, 2, friction_bands=BANDS)

@@ -7,9 +7,9 @@ import inspect
 import numpy as np
 import pytest
 
-import evaluation.policies
-from agents import ReferencePolicy, shipped_agents
-from agents.exported import ExportedPolicy, SB3Agent
+import slippery_biped_env.evaluation.policies
+from slippery_biped_env.agents import ReferencePolicy, shipped_agents
+from slippery_biped_env.agents.exported import ExportedPolicy, SB3Agent
 from slippery_biped_env.policy import Policy
 from tests.agents.helpers import tiny_model
 
@@ -43,4 +43,4 @@ def test_instances_satisfy_the_protocol() -> None:
 
 
 def test_evaluation_names_the_same_protocol():
-    assert evaluation.policies.Policy is Policy
+    assert slippery_biped_env.evaluation.policies.Policy is Policy

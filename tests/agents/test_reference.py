@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents import ReferencePolicy
+from slippery_biped_env.agents import ReferencePolicy
 from slippery_biped_env.envs import LATEST_ENV_ID
 
 

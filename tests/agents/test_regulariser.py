@@ -10,8 +10,8 @@ import torch
 from stable_baselines3 import SAC
 
 import train
-from agents.regulariser import BehaviourCloningLogger, BehaviourCloningTerm
-from agents.warm_start import Demonstrations, actor_of, expert_rollouts
+from slippery_biped_env.agents.regulariser import BehaviourCloningLogger, BehaviourCloningTerm
+from slippery_biped_env.agents.warm_start import Demonstrations, actor_of, expert_rollouts
 from slippery_biped_env.envs import LATEST_ENV_ID
 from tests.agents.helpers import tiny_model
 

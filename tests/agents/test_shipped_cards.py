@@ -6,10 +6,10 @@ import json
 
 import pytest
 
-from agents import shipped_agents
-from evaluation.policies import available_agents, load_policy
-from evaluation.runner import make_env, run_episode
-from evaluation.sweep import Sweep
+from slippery_biped_env.agents import shipped_agents
+from slippery_biped_env.evaluation.policies import available_agents, load_policy
+from slippery_biped_env.evaluation.runner import make_env, run_episode
+from slippery_biped_env.evaluation.sweep import Sweep
 
 #: Where a card names none: the edge of the slippery-0.30 reference's range, and dry ground.
 FRICTIONS = ("0.15", "1")

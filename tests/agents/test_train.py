@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 import train
-from agents.envs import make_vec_env
-from agents.exported import load_policy
-from agents.resume import RunCheckpoints
+from slippery_biped_env.agents.envs import make_vec_env
+from slippery_biped_env.agents.exported import load_policy
+from slippery_biped_env.agents.resume import RunCheckpoints
 
 REPO = Path(__file__).resolve().parents[2]
 #: Rollouts of 2 envs x 128 steps (PPO), a short warm-up and burn-in (SAC).

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from agents.builders import build_model
-from agents.envs import SUMMARY_KEY, VectorEnvAdapter, make_vec_env
+from slippery_biped_env.agents.builders import build_model
+from slippery_biped_env.agents.envs import SUMMARY_KEY, VectorEnvAdapter, make_vec_env
 from slippery_biped_env.envs import LATEST_ENV_ID
 from tests.agents.helpers import TINY
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import train
-from agents.exported import SB3Agent
-from agents.warm_start import ExpertResidual, clone_into, expert_rollouts
+from slippery_biped_env.agents.exported import SB3Agent
+from slippery_biped_env.agents.warm_start import ExpertResidual, clone_into, expert_rollouts
 from slippery_biped_env.envs import LATEST_ENV_ID
 from tests.agents.helpers import tiny_model
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from evaluation import cli
-from evaluation.policies import available_agents, resolve_agents
-from evaluation.sweep import Sweep
+from slippery_biped_env.evaluation import cli
+from slippery_biped_env.evaluation.policies import available_agents, resolve_agents
+from slippery_biped_env.evaluation.sweep import Sweep
 
 
 def _sweep(**change):

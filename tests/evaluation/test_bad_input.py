@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from evaluation import cli, policies
-from evaluation.harness import RunOptions, prepare
-from evaluation.sweep import Sweep
+from slippery_biped_env.evaluation import cli, policies
+from slippery_biped_env.evaluation.harness import RunOptions, prepare
+from slippery_biped_env.evaluation.sweep import Sweep
 
 GOOD = dict(
     agents=("reference-slippery",),
@@ -84,7 +84,7 @@ def test_an_unwritable_output_folder_is_refused(tmp_path):
 
 
 def test_a_folder_of_another_sweep_is_refused(tmp_path):
-    from evaluation.results import write_json
+    from slippery_biped_env.evaluation.results import write_json
 
     (tmp_path / "run").mkdir()
     write_json(tmp_path / "run" / "sweep.json", Sweep(**GOOD).to_dict())
@@ -122,7 +122,7 @@ def test_help_documents_the_presets_and_the_measured_time(capsys):
 
 
 def test_an_executor_is_asked_for_by_its_name_and_a_bad_one_is_named():
-    from evaluation.executors import LocalExecutor, SerialExecutor, executor_for
+    from slippery_biped_env.evaluation.executors import LocalExecutor, SerialExecutor, executor_for
 
     assert isinstance(executor_for("local", 1), SerialExecutor)
     assert executor_for("local", 3) == LocalExecutor(3)

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("minari")
 pytest.importorskip("h5py")
 
-from evaluation.dataset import _minari_root, dataset_id, save_reference_dataset
+from slippery_biped_env.evaluation.dataset import _minari_root, dataset_id, save_reference_dataset
 
 
 def test_dataset_loads_and_replaying_its_actions_reproduces_its_observations(tmp_path):

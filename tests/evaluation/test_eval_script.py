@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from evaluation.report import SUMMARY_KEYS, SUMMARY_SCHEMA
-from evaluation.results import COLUMNS, read_results
+from slippery_biped_env.evaluation.report import SUMMARY_KEYS, SUMMARY_SCHEMA
+from slippery_biped_env.evaluation.results import COLUMNS, read_results
 
 ROOT = Path(__file__).resolve().parents[2]
 #: A tiny sweep: 4 episodes of 2 s.
@@ -199,7 +199,7 @@ def test_video_and_datasets_from_the_command_line(tmp_path):
     pytest.importorskip("imageio_ffmpeg")
     pytest.importorskip("minari")
     pytest.importorskip("h5py")
-    from evaluation.video import check_rendering
+    from slippery_biped_env.evaluation.video import check_rendering
 
     if check_rendering() is not None:
         pytest.skip(f"no offscreen OpenGL here: {check_rendering()}")

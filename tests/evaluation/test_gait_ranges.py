@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from evaluation.gait_ranges import (
+from slippery_biped_env.envs import DEFAULT_REFERENCE_RATE_HZ, LATEST_ENV_ID
+from slippery_biped_env.evaluation.gait_ranges import (
     CONTROLLERS,
     FIRST_SEED,
     WALKABLE_RATE,
@@ -15,7 +16,6 @@ from evaluation.gait_ranges import (
     record,
     walk_rates,
 )
-from slippery_biped_env.envs import DEFAULT_REFERENCE_RATE_HZ, LATEST_ENV_ID
 from slippery_biped_env.gait import load_gait, shipped_gaits
 from slippery_biped_env.gait.library import INDEX_PATH
 

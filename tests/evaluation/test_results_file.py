@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import pytest
 
-from evaluation.results import (
+from slippery_biped_env.evaluation.results import (
     COLUMNS,
     EpisodeResult,
     ResultsFileError,

@@ -11,10 +11,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents import ReferencePolicy
-from evaluation import episode, runner
-from evaluation.runner import make_env, run_episode
-from evaluation.sweep import EpisodeSpec, frozen_kwargs
+from slippery_biped_env.agents import ReferencePolicy
+from slippery_biped_env.evaluation import episode, runner
+from slippery_biped_env.evaluation.runner import make_env, run_episode
+from slippery_biped_env.evaluation.sweep import EpisodeSpec, frozen_kwargs
 
 
 class ScriptedWalker(gym.Env):

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from evaluation.results import TIME_LIMIT, EpisodeResult
-from evaluation.seeds import median_seed, rank, seed_table
+from slippery_biped_env.evaluation.results import TIME_LIMIT, EpisodeResult
+from slippery_biped_env.evaluation.seeds import median_seed, rank, seed_table
 
 
 def _episodes(walks: dict[float, int], dry_mcot: float, episodes: int = 20) -> list[EpisodeResult]:

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evaluation import policies
-from evaluation.harness import RunOptions, evaluate
-from evaluation.sweep import Sweep
+from slippery_biped_env.evaluation import policies
+from slippery_biped_env.evaluation.harness import RunOptions, evaluate
+from slippery_biped_env.evaluation.sweep import Sweep
 
 
 class _Nudge:
@@ -64,7 +64,7 @@ def test_a_shipped_agent_runs_on_its_own_gait_and_controller(tmp_path, monkeypat
 def test_an_exported_policy_named_by_its_folder_runs_in_its_own_env(tmp_path):
     """``--agents runs/mine/policy``: a training run's export, evaluated as a shipped agent is
     (its gait, controller and env arguments; the sweep's friction)."""
-    from agents.exported import export_policy
+    from slippery_biped_env.agents.exported import export_policy
     from tests.agents.helpers import ENV_KWARGS, tiny_model
 
     model, env = tiny_model("residual-ppo")

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from scipy.stats import trim_mean
 
-from evaluation.results import TIME_LIMIT, EpisodeResult
-from evaluation.stats import (
+from slippery_biped_env.evaluation.results import TIME_LIMIT, EpisodeResult
+from slippery_biped_env.evaluation.stats import (
     interquartile_mean,
     median_iqr,
     stratified_bootstrap_interval,
     wilson_interval,
 )
-from evaluation.summary import ALL_GAITS, cells, lowest_walkable
+from slippery_biped_env.evaluation.summary import ALL_GAITS, cells, lowest_walkable
 
 
 def test_wilson_interval_matches_known_values():

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from evaluation.rollouts import Rollout
-from evaluation.video import caption, panels
+from slippery_biped_env.evaluation.rollouts import Rollout
+from slippery_biped_env.evaluation.video import caption, panels
 
 
 def test_each_panel_is_captioned_and_the_caption_changes_with_time():
