@@ -29,6 +29,15 @@ def test_the_readme_links_every_page():
     assert all(f"(docs/{page.name})" in readme for page in PAGES)
 
 
+@pytest.mark.parametrize("page", [*PAGES, DOCS.parent / "README.md"], ids=lambda page: page.name)
+def test_every_relative_link_resolves(page):
+    """Links and pictures to files of the checkout, relative to the page, lead to files."""
+    text = page.read_text(encoding="utf-8")
+    targets = [t.split("#")[0] for t in re.findall(r"\]\(([^)\s]+)\)", text) if "://" not in t]
+    missing = [t for t in targets if t and not (page.parent / t).exists()]
+    assert not missing, f"{page.name} links to missing files: {missing}"
+
+
 @pytest.mark.parametrize(
     ("page", "number", "code"), BLOCKS, ids=[f"{page}:{number}" for page, number, _ in BLOCKS]
 )

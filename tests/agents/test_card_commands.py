@@ -8,6 +8,7 @@ those recorded beside the weights, and so must the recipe in
 
 from __future__ import annotations
 
+import re
 import shlex
 
 import pytest
@@ -61,3 +62,17 @@ def test_the_recipe_table_is_what_shipped(agent):
     assert hyperparameters(recipe_name) == training["hyperparameters"]
     assert recipe.n_envs == training["n_envs"]
     assert recipe.total_timesteps == training["num_timesteps"]
+
+
+_LINK = re.compile(r"\]\(([^)\s]+)\)")
+
+
+@pytest.mark.parametrize("agent", SHIPPED, ids=lambda agent: agent.name)
+def test_every_relative_link_of_the_card_resolves(agent):
+    """A card's pictures and links point at files of the checkout (the sample-efficiency
+    figure lives in ``benchmarks/``), relative to the card, so they must follow the card when
+    it moves."""
+    card = agent.path / "card.md"
+    targets = [t for t in _LINK.findall(card.read_text()) if "://" not in t and "#" not in t]
+    missing = [t for t in targets if not (card.parent / t).exists()]
+    assert not missing, f"{card}: links to missing files {missing}"
