@@ -59,6 +59,11 @@ ROWS = (
         "residual-ppo-estimate",
     ),
     Row(
+        "`residual-sac` (SAC over the PD reference, blind to mu)",
+        "benchmarks/results/agents/residual-sac_results.csv",
+        "residual-sac",
+    ),
+    Row(
         "`torque-ppo` (plain PPO on the motors)",
         "benchmarks/results/agents/torque-ppo_results.csv",
         "torque-ppo",
