@@ -6,13 +6,17 @@ dry-to-ice patch layout of the transitions scenario. After every walking step (a
 swaps the stance foot) the estimate is compared with the true mu under the stance foot.
 
 Reported per mu: whether the feet slid at all; the relative error at the end of the first step
-that follows the first slide ("within one step of slipping", target 10 %); and the largest
-relative error at every later step end on the same ground. On the patch layout: for each ground
+that ended after the first slide ("within one step of slipping", target 10 %), read just before
+the step's last control period (see :func:`step_ends`); and the largest relative error at every
+later step end on the same ground. On the patch layout: for each ground
 change under the stance foot, the steps it takes until the estimate is within 10 % of the new mu
 (a drop is found by the first slide; a rise only as far as the sticking foot's force ratio
 bounds it, which is all that Coulomb's law lets a robot know without slipping).
 
-Run: ``PYTHONPATH=. python benchmarks/friction_estimate.py [--seeds 3] [--seconds 10]``.
+``--samples`` runs the estimate with ``friction_estimate_samples=True``: besides each control
+period's end it reads the sample (1 kHz) at which a foot slid fastest in the period.
+
+Run: ``PYTHONPATH=. python benchmarks/friction_estimate.py [--seeds 3] [--seconds 10] [--samples]``.
 """
 
 from __future__ import annotations
@@ -32,41 +36,53 @@ from slippery_biped_env.policy import ReferencePolicy
 PATCHES = ((1.5, 3.5, 0.05),)
 
 
-def step_ends(mu, seed: int, seconds: float, controller: str, patches=None) -> list[dict]:
-    """At every walking step's end: the true mu under the stance foot, the estimate, and
-    whether any foot has slid since the start or since the ground last changed."""
+def step_ends(
+    mu, seed: int, seconds: float, controller: str, patches=None, samples: bool = False
+) -> list[dict]:
+    """At every walking step's end: the true mu under the (new) stance foot and the estimate at
+    the end of the control period in which the step ended (``mu``, ``estimate``), and, as they
+    stood one period earlier, the estimate and whether any foot had slid since the start or
+    since the ground last changed (``estimate_before``, ``slid_before``).
+
+    The period of a touchdown also holds the first milliseconds of the next step: a slide
+    there must not count as having come before the step ended, nor its reading as having been
+    known then. So "the estimate one step after the first slide" reads ``estimate_before`` at
+    the end of the first step that ended after a slide, and the patch layout, which asks how
+    soon after landing on new ground the estimate finds it, reads ``estimate``."""
     env = make_env(
         {
             "friction": mu,
             "friction_patches": patches,
             "reference_controller": controller,
             "observe_friction_estimate": True,
+            "friction_estimate_samples": samples,
         },
         seconds,
     )
     rows: list[dict] = []
-    seen = {"slid": False, "ground": math.nan, "steps": 0}
+    seen = {"slid": False, "ground": math.nan, "steps": 0, "estimate": math.nan}
 
     def at_reset(observation, info) -> None:
         seen.update(ground=info["mu"], steps=info["steps_walked"])
+        seen["estimate"] = info["friction_estimate"]
 
     def at_step(step, observation, action, reward, terminated, truncated, info) -> None:
+        before = {"estimate_before": seen["estimate"], "slid_before": seen["slid"]}
         if info["mu"] != seen["ground"]:
             seen.update(ground=info["mu"], slid=False)
         seen["slid"] = seen["slid"] or "slip" in info["foot_modes"]
+        seen["estimate"] = info["friction_estimate"]
         if info["steps_walked"] > seen["steps"]:
             seen["steps"] = info["steps_walked"]
-            rows.append(
-                {"mu": info["mu"], "estimate": info["friction_estimate"], "slid": seen["slid"]}
-            )
+            rows.append({"mu": info["mu"], "estimate": info["friction_estimate"], **before})
 
     play_episode(env, ReferencePolicy(), seed=seed, on_reset=at_reset, on_step=at_step)
     env.close()
     return rows
 
 
-def relative_error(row: dict) -> float:
-    return abs(row["estimate"] - row["mu"]) / row["mu"]
+def relative_error(row: dict, key: str = "estimate") -> float:
+    return abs(row[key] - row["mu"]) / row["mu"]
 
 
 def main() -> None:
@@ -74,24 +90,28 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--controller", default="pd")
+    parser.add_argument(
+        "--samples", action="store_true", help="also read each period's fastest-sliding sample"
+    )
     args = parser.parse_args()
+    print(f"friction_estimate_samples={args.samples}, {args.controller}, {args.seeds} seeds\n")
     print("| mu | slid | error one step after the first slide | largest later error |")
     print("|---|---|---|---|")
     for mu in tqdm(MU_GRID, desc="mu grid"):
         first, later, slid_runs = [], [], 0
         for seed in range(args.seeds):
-            rows = step_ends(mu, seed, args.seconds, args.controller)
-            after = [row for row in rows if row["slid"]]
+            rows = step_ends(mu, seed, args.seconds, args.controller, samples=args.samples)
+            after = [row for row in rows if row["slid_before"]]
             if after:
                 slid_runs += 1
-                first.append(relative_error(after[0]))
-                later += [relative_error(row) for row in after[1:]]
+                first.append(relative_error(after[0], "estimate_before"))
+                later += [relative_error(row, "estimate_before") for row in after[1:]]
         worst_first = max(first) if first else math.nan
         worst_later = max(later) if later else math.nan
         tqdm.write(f"| {mu:g} | {slid_runs}/{args.seeds} | {worst_first:.2%} | {worst_later:.2%} |")
     print("\nPatch layout (dry 1.0, ice 0.05 from 1.5 to 3.5 m):")
     for seed in range(args.seeds):
-        rows = step_ends(1.0, seed, 3 * args.seconds, args.controller, PATCHES)
+        rows = step_ends(1.0, seed, 3 * args.seconds, args.controller, PATCHES, args.samples)
         changes, previous, found_after = [], None, None
         for index, row in enumerate(rows):
             if row["mu"] != previous:

@@ -74,6 +74,12 @@ class PeriodReport:
     impacts: list[tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, bool]]] = field(
         default_factory=list
     )
+    #: The period's sample at which a grounded foot slid fastest, as the robot's estimator reads
+    #: it at the controller's rate: (q, qd, qdd, torque per motor, grounded feet by leg); None if
+    #: no foot slid or the backend was not asked to track slides (``track_slides``).
+    fastest_slide: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, bool]] | None = (
+        None
+    )
 
 
 @runtime_checkable

@@ -40,6 +40,7 @@ class HybridBackend:
         substeps_per_call: int = SUBSTEPS_PER_CALL,
         tolerance: float = TOLERANCE,
         sample_clock: SampleClock | None = None,
+        track_slides: bool = False,
     ):
         self.biped = biped
         self.simulator = HybridSimulator(
@@ -49,6 +50,7 @@ class HybridBackend:
             substeps_per_call=substeps_per_call,
             tolerance=tolerance,
             sample_clock=sample_clock,
+            track_slides=track_slides,
         )
         self._steps = StepCounter()
 
@@ -96,6 +98,14 @@ class HybridBackend:
         report.motor_work, report.positive_work = result.motor_work, result.positive_work
         report.friction_work, report.slip_distance = result.friction_work, result.slip_distance
         report.impact_loss = result.impact_loss
+        if (slide := result.fastest_slide) is not None:
+            labelling = self.biped.labellings[slide.stance_leg]
+            order = (slide.stance_leg, labelling.swing_leg)
+            grounded = {
+                leg: mode.kind != "flight" for leg, mode in zip(order, slide.modes, strict=True)
+            }
+            torque = labelling.torques_to_mujoco(slide.torque)
+            report.fastest_slide = (slide.q, slide.qd, slide.qdd, torque, grounded)
         if result.fault is not None:
             report.termination = result.fault.reason
             report.termination_detail = str(result.fault)

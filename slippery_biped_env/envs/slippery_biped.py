@@ -129,7 +129,12 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     know: the contact forces inferred from the commanded torques, the measured accelerations and
     the model, read through Coulomb's law (a sliding foot measures mu, a sticking one bounds it
     from below; an impact is read from its velocity jump), from 1.0 (dry ground) until the
-    ground says otherwise. ``observe_friction`` is the oracle.
+    ground says otherwise. ``observe_friction`` is the oracle. It reads the end of each control
+    period; with ``friction_estimate_samples`` also the sample (of the 1 kHz reference) at which a
+    foot slid fastest in the period, as an estimator running at the controller's rate would. On
+    ground of moderate friction (mu = 0.2) the only slides are a few milliseconds after a
+    touchdown, and the first often begins and ends between two periods' ends: read at the
+    periods' ends alone, the estimate can stay at 1.0 for a step or two after it.
 
     ## Adaptive reference
     ``gait="adaptive-0.30"`` runs every shipped gait of 0.30 m/s, sticky and slippery, and picks
@@ -245,6 +250,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``max_torso_pitch`` | ``0.6`` | rad: a torso pitched beyond it is a fall (``torso_pitch``) |
     | ``observe_friction`` | ``False`` | append mu to the observation |
     | ``observe_friction_estimate`` | ``False`` | append the robot's estimate of mu (also in info) |
+    | ``friction_estimate_samples`` | ``False`` | the estimate also reads, in each control period,
+    the reference's sample at which a foot slid fastest (``physics="hybrid"``, sampled reference) |
     | ``progress_reward_weight`` | ``0.0`` (v0: ``1.0``) | weight of ``reward_progress`` |
     | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
     | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
@@ -342,6 +349,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         max_torso_pitch: float = WalkingTask.max_pitch_rad,
         observe_friction: bool = False,
         observe_friction_estimate: bool = False,
+        friction_estimate_samples: bool = False,
         progress_reward_weight: float = 1.0,
         survival_reward_weight: float = 1.0,
         energy_cost_weight: float = 1.0,
@@ -376,6 +384,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         observe_friction = arguments.flag("observe_friction", observe_friction)
         observe_friction_estimate = arguments.flag(
             "observe_friction_estimate", observe_friction_estimate
+        )
+        friction_estimate_samples = arguments.flag(
+            "friction_estimate_samples", friction_estimate_samples
         )
         weights = RewardWeights(
             arguments.finite_number("progress_reward_weight", progress_reward_weight),
@@ -439,7 +450,14 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         #: Hz, the sampled reference controller's rate; None: continuous control.
         self.reference_rate = reference_rate
         clock = None if reference_rate is None else SampleClock.from_rate(reference_rate)
-        backend: PhysicsBackend = make_backend(physics, biped, controller, sample_clock=clock)
+        estimates = observe_friction_estimate or (self.adaptive is not None and not adaptive_oracle)
+        if friction_estimate_samples:
+            _check_sample_reading(estimates, physics, reference_rate)
+        self.friction_estimate_samples = friction_estimate_samples
+        options: dict[str, Any] = {"sample_clock": clock}
+        if friction_estimate_samples:
+            options["track_slides"] = True
+        backend: PhysicsBackend = make_backend(physics, biped, controller, **options)
         backend.set_ground(FrictionField.of(self._friction_range[0], self._patches))
         self._backend = backend
         self._physics = WalkerPhysics(backend, (p0, p1), phase)
@@ -465,11 +483,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         low, high = _OBSERVATION_BOUNDS[rows, 0], _OBSERVATION_BOUNDS[rows, 1]
         #: The robot's own estimate of mu: observed (``observe_friction_estimate``), or what an
         #: adaptive reference that is no oracle goes by; else None.
-        self._estimator = (
-            FrictionEstimator(biped)
-            if observe_friction_estimate or (self.adaptive is not None and not adaptive_oracle)
-            else None
-        )
+        self._estimator = FrictionEstimator(biped) if estimates else None
         self._gait_index = 0
         self._gait_parameters: list[np.ndarray] = []
         self._blending = False
@@ -566,6 +580,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         if self._estimator is not None:
             for impact in result.impacts:  # (what the period's velocity jumps say, first)
                 self._estimator.update_impact(*impact)
+            if result.fastest_slide is not None:  # (then its fastest slide, then its end)
+                self._estimator.update(*result.fastest_slide)
             self._estimate_friction(snapshot)
         if self.adaptive is not None and result.steps:
             self._adapt(snapshot)
@@ -811,6 +827,26 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             **({} if self._estimator is None else {"friction_estimate": self._estimator.estimate}),
             **({} if self.adaptive is None else {"gait": self.gait.name}),
         }
+
+
+def _check_sample_reading(estimates: bool, physics: str, reference_rate: float | None) -> None:
+    """``friction_estimate_samples=True`` needs an estimate, samples and the exact contacts."""
+    if not estimates:
+        raise ValueError(
+            "friction_estimate_samples=True changes how the robot's friction estimate reads the "
+            "ground, and this env makes none: set observe_friction_estimate=True, or use an "
+            "adaptive gait without adaptive_oracle"
+        )
+    if reference_rate is None:
+        raise ValueError(
+            "friction_estimate_samples=True reads the sampled reference's samples, and this env's "
+            "reference is continuous: give a reference_rate (SlipperyBiped-v2 samples at 1 kHz)"
+        )
+    if physics != "hybrid":
+        raise ValueError(
+            f"friction_estimate_samples=True needs physics='hybrid' (not {physics!r}): the "
+            "samples are the exact simulator's, whose slides have a definite start and end"
+        )
 
 
 def _fixed_timestep(physics: str) -> float | None:

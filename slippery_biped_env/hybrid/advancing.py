@@ -19,9 +19,9 @@ import numpy as np
 
 from slippery_biped_env.hybrid.bindings import reference_mode
 from slippery_biped_env.hybrid.decisions import GROUND_TOL
-from slippery_biped_env.hybrid.domains import Domain, edge_name
-from slippery_biped_env.hybrid.events import Fault
-from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot
+from slippery_biped_env.hybrid.domains import Domain, FootMode, edge_name
+from slippery_biped_env.hybrid.events import Fault, SlideSample
+from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot, slide_speed
 from slippery_biped_env.hybrid.recording import TrajectoryRecorder
 from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS, ChainRun
 from slippery_biped_env.hybrid.stepping import reached
@@ -69,10 +69,16 @@ class AdvanceLoop:
         #: Under a sample clock, the held-input intervals since reset taken by compiled chains
         #: and by the Python loop.
         self.interval_counts = {"chain": 0, "loop": 0}
+        #: Whether a sampled advance keeps the end of a held-input interval at which a foot slid
+        #: fastest (:meth:`track_slide`), and that sample, since the advance began.
+        self.track_slides = False
+        self.fastest_slide: SlideSample | None = None
 
     def begin(self) -> None:
-        """A new advance: its budget of integration calls starts again."""
+        """A new advance: its budget of integration calls starts again, and so does the search
+        for its fastest slide."""
         self.calls = 0
+        self.fastest_slide = None
 
     def run_until(
         self, end_time: float, duration: float, *, until_impact: bool = False
@@ -130,6 +136,8 @@ class AdvanceLoop:
             if fault is not None:
                 return fault
             self.interval_counts["loop"] += 1
+            if self.track_slides:
+                self.track_slide()
             settled = True
             if clock.is_due(motion.next_sample_s, motion.time):
                 if (fault := rules.sample(motion.foot_modes[0])) is not None:
@@ -181,7 +189,46 @@ class AdvanceLoop:
         self.stepper.guards, self.stepper.step_length = run.guards, run.step_length
         motion.reference_sample, motion.next_sample_s = run.reference, run.next_sample_s
         motion.held = run.reference + residual
+        if self.track_slides and run.slide_speed > self._fastest_speed:
+            assert run.slide_state is not None and run.slide_held is not None
+            self._keep_slide(run.slide_time, run.slide_speed, run.slide_state, run.slide_held)
         return run
+
+    def track_slide(self) -> None:
+        """Keep the current state, the end of a held-input interval (a sample instant, an impact
+        or the advance's end), if a foot slides there faster than at any such end of this
+        advance so far. The sample chains pick among their kept intervals' ends by the same rule
+        (:func:`.guards.slide_speed` on the guards under the input held over the interval, the
+        first of equal speeds), so the sample kept is the same whichever took the interval."""
+        motion = self.motion
+        kind = motion.domain.kind
+        if kind not in ("slip", "double"):
+            return
+        sliding = [
+            float(mode not in (FootMode.STICK, FootMode.FLIGHT)) for mode in motion.contacts.modes
+        ]
+        speed = float(slide_speed(kind, self.stepper.guards, sliding))
+        if speed > self._fastest_speed:
+            self._keep_slide(motion.time, speed, motion.x, motion.held)
+
+    @property
+    def _fastest_speed(self) -> float:
+        return 0.0 if self.fastest_slide is None else self.fastest_slide.speed
+
+    def _keep_slide(self, time: float, speed: float, state: np.ndarray, held: np.ndarray) -> None:
+        """The :class:`.SlideSample` at ``state`` (of the current domain) under ``held``."""
+        motion, n = self.motion, self.motion.n
+        observation = self.bindings.observe(motion, motion.domain, held, state=state)
+        self.fastest_slide = SlideSample(
+            time=time,
+            speed=speed,
+            q=state[:n].copy(),
+            qd=state[n : 2 * n].copy(),
+            qdd=observation.qdd,
+            torque=observation.torque,
+            stance_leg=motion.stance,
+            modes=motion.foot_modes,
+        )
 
     def settle_contacts(self) -> tuple[bool, Fault | None]:
         """After a new sample: decide the contact modes again if the new input leaves the

@@ -164,11 +164,13 @@ class CompiledBindings:
         *,
         modes: FootModes | None = None,
         reference_torque: np.ndarray | None = None,
+        state: np.ndarray | None = None,
     ) -> Observation:
-        """What the domain's ``observe`` function gives at the current state under ``held``;
-        ``reference_torque`` replaces the one computed inside (a sampled reference's)."""
+        """What the domain's ``observe`` function gives at the current state (or ``state``) under
+        ``held``; ``reference_torque`` replaces the one computed inside (a sampled reference's)."""
         observe = self.functions[(motion.stance, domain.kind)].observe
-        self.load(observe, motion, motion.x, 0.0, domain, held, modes=modes)
+        state = motion.x if state is None else state
+        self.load(observe, motion, state, 0.0, domain, held, modes=modes)
         observe.evaluate()
         return self.observation_of(observe, reference_torque)
 

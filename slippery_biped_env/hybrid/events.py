@@ -9,7 +9,7 @@ import numpy as np
 
 from slippery_biped_env.hybrid.domains import Domain, FootModes
 
-__all__ = ["FAULT_REASONS", "AdvanceResult", "Event", "Fault", "Verdict"]
+__all__ = ["FAULT_REASONS", "AdvanceResult", "Event", "Fault", "SlideSample", "Verdict"]
 
 #: Why a simulation can stop before its time is up. Each ends it; none is integrated through.
 FAULT_REASONS = {
@@ -105,6 +105,28 @@ class Fault:
         return f"{self.reason} at t = {self.time:.9f} s: {self.detail}"
 
 
+@dataclass(frozen=True)
+class SlideSample:
+    """The sample of an advance at which a grounded foot slid fastest (MuJoCo dof order).
+
+    A sample instant (or the advance's end), with the state, the accelerations and the torque
+    applied up to it: what a robot measures there. While a foot slides its contact force lies
+    on the friction cone's edge, so this is the sample from which a friction estimate reads mu
+    (:class:`~slippery_biped_env.control.FrictionEstimator`); the slides of moderate friction,
+    a few milliseconds after a touchdown, often begin and end between two control periods' ends.
+    Taken only when the simulator tracks slides (``track_slides``).
+    """
+
+    time: float  # s
+    speed: float  # m/s, the fastest sliding foot's, in the direction it slides
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    torque: np.ndarray  # N m, stance order, applied (reference + held input, saturated)
+    stance_leg: str
+    modes: FootModes  # (stance foot, other foot)
+
+
 @dataclass
 class AdvanceResult:
     """What happened over one call of :meth:`HybridSimulator.advance`."""
@@ -118,3 +140,5 @@ class AdvanceResult:
     torque_squared: float = 0.0  # N^2 m^2 s, int u^T u dt
     impact_loss: float = 0.0  # J of kinetic energy lost in impacts
     fault: Fault | None = None
+    #: Where a foot slid fastest in this advance (None: none slid, or slides are not tracked).
+    fastest_slide: SlideSample | None = None

@@ -11,8 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
+from typing import Any
 
 import numpy as np
+
+from slippery_biped_env.hybrid.arithmetic import NUMERIC, Arithmetic
 
 __all__ = [
     "DOUBLE_PAINLEVE_GUARD",
@@ -22,6 +25,7 @@ __all__ = [
     "Guard",
     "GuardSlot",
     "guard_index",
+    "slide_speed",
 ]
 
 
@@ -117,3 +121,30 @@ DOUBLE_PAINLEVE_GUARD = guard_index("double", Guard.PAINLEVE)
 ENTRY_STRICT: dict[str, np.ndarray] = {
     kind: np.array([not slot.is_touchdown for slot in slots]) for kind, slots in GUARDS.items()
 }
+
+
+#: Where each sliding kind of domain holds ``Guard.STOP``: its one foot's slot in single support,
+#: the stance foot's and the other's in double support.
+_STOP_SLOTS = {
+    "slip": (guard_index("slip", Guard.STOP),),
+    "double": (guard_index("double", Guard.STOP, 0), guard_index("double", Guard.STOP, 1)),
+}
+
+
+def slide_speed(
+    kind: str, guards: Any, sliding: Any = (1.0, 1.0), ops: Arithmetic = NUMERIC
+) -> Any:
+    """How fast the fastest sliding foot slides, m/s, read off the guards of a domain of ``kind``
+    (0 where no foot slides).
+
+    ``Guard.STOP`` is sigma xd_s, the foot's speed in the direction it slides, positive while it
+    slides. In double support ``sliding`` flags (1 or 0, stance foot first) the feet that slide:
+    a sticking foot's slot holds a placeholder 1. Written once for numbers and for CasADi
+    expressions (:mod:`.arithmetic`), because the sample chains and the Python loop must pick
+    the same sample (the fastest of a control period, which the friction estimate reads)."""
+    if kind == "slip":
+        return guards[_STOP_SLOTS["slip"][0]]
+    if kind == "double":
+        stance, other = _STOP_SLOTS["double"]
+        return ops.maximum(sliding[0] * guards[stance], sliding[1] * guards[other])
+    return 0.0

@@ -11,7 +11,8 @@ one compiled call:
     chain(x, <domain inputs>, tol, time, end_time, next_sample, step_length, reference,
           residual, reference_p, reference_mu, reference_sigma, reference_mode)
         -> (intervals, x_after, time_after, guards_after, step_length_after,
-            reference_after, next_sample_after, <the domain's observe outputs after them>)
+            reference_after, next_sample_after, slide_speed, slide_time, slide_x, slide_held,
+            <the domain's observe outputs after them>)
 
 The first interval holds the input the simulator holds now (``reference + residual``, its
 sample taken already); every later one starts with a new sample. The chain plans the intervals
@@ -36,6 +37,11 @@ to the Python loop, which locates its event, shortens its step or decides the mo
 chain is tried again after it. The Python loop therefore remains the reference implementation and
 the path of every event; ``HybridSimulator(samples_per_call=None)`` uses it alone.
 
+Of the kept intervals' ends it also returns the one at which a foot slid fastest
+(:func:`.guards.slide_speed`, 0 if none slid), with the state there and the input held up to it:
+the sample that the robot's friction estimate reads from a slide (the Python loop tracks the
+same ends, :meth:`.AdvanceLoop.track_slide`).
+
 The chain also returns what the domain's ``observe`` function gives at the state it leaves,
 under the input held there (the same function, so the same numbers). When a chain ends the
 control period, that is the observation the env reads next, without another call.
@@ -53,6 +59,7 @@ import numpy as np
 
 from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.hybrid.arithmetic import SYMBOLIC
+from slippery_biped_env.hybrid.guards import slide_speed
 from slippery_biped_env.hybrid.integrator import OBSERVE_OUTPUTS, DomainFunctions
 from slippery_biped_env.hybrid.sampling import STANCE_MODES, ReferenceTorque, SampleClock
 from slippery_biped_env.hybrid.stepping import (
@@ -90,6 +97,10 @@ _CHAIN_OUTPUTS = (
     "step_length_after",
     "reference_after",
     "next_sample_after",
+    "slide_speed",
+    "slide_time",
+    "slide_x",
+    "slide_held",
 )
 
 
@@ -113,6 +124,13 @@ class ChainRun:
     #: The chain, whose outputs named as ``observe``'s hold the observation at ``state`` under
     #: the input held there, until it is evaluated again.
     observed: CompiledFunction
+    #: Of the kept intervals' ends, the one at which a foot slid fastest (:func:`.slide_speed`):
+    #: its speed (m/s; 0 if no foot slid, and then the others are not meaningful), its time,
+    #: state and the input held up to it.
+    slide_speed: float = 0.0
+    slide_time: float = 0.0
+    slide_state: np.ndarray | None = None
+    slide_held: np.ndarray | None = None
 
 
 class SampleChains:
@@ -209,6 +227,10 @@ class SampleChains:
             reference=res.reference_after.copy(),
             next_sample_s=float(res.next_sample_after[0]),
             observed=chain,
+            slide_speed=float(res.slide_speed[0]),
+            slide_time=float(res.slide_time[0]),
+            slide_state=res.slide_x.copy(),
+            slide_held=res.slide_held.copy(),
         )
 
 
@@ -247,6 +269,11 @@ def _chain(
     held_index = names.index("v")
 
     reference_inputs = [extra[label] for label in _REFERENCE_INPUTS]
+    if functions.kind == "double":  # (the feet that slide: on the ground, not sticking)
+        contact, stick = inputs[names.index("contact")], inputs[names.index("stick")]
+        sliding = [contact[foot] * (1 - stick[foot]) for foot in range(2)]
+    else:
+        sliding = [ca.MX(1), ca.MX(1)]
 
     def interval(values: list[ca.MX], first: bool) -> list[ca.MX]:
         """One sample interval: the running values after it (unchanged once not ``kept``)."""
@@ -254,6 +281,7 @@ def _chain(
             :9
         ]
         held_kept = values[9]  # (the input held in the last kept interval)
+        fastest, slide_time, slide_x, slide_held = values[10:14]  # (where a foot slid fastest)
         live = ca.logic_and(kept, ca.logic_not(reached(time, end_time, ops)))
         length = clock.interval_end(next_sample, end_time, ops) - time
         h = ops.select(live, length, 0.0)
@@ -274,6 +302,12 @@ def _chain(
         clear = ca.logic_and(clear, takes_single_step(step_length, max_substep, length, ops))
         kept = ca.logic_and(kept, clear)
         x = ops.select(kept, x_next, x)
+        speed = slide_speed(functions.kind, at_end, sliding, ops)
+        faster = ca.logic_and(kept, speed > fastest)
+        fastest = ops.select(faster, speed, fastest)
+        slide_time = ops.select(faster, time + length, slide_time)
+        slide_x = ops.select(faster, x_next, slide_x)
+        slide_held = ops.select(faster, held, slide_held)
         guards_kept = ops.select(kept, at_end, guards_kept)
         step_length = ops.select(
             kept, grown_step_length(step_length, length, error, max_substep, ops), step_length
@@ -288,7 +322,7 @@ def _chain(
         kept = ca.logic_and(kept, due)  # not due: the caller's interval ended before a sample
         return [
             *(x, time, next_sample, step_length, sample, kept, intervals, guards_kept, next_kept),
-            held_kept,
+            *(held_kept, fastest, slide_time, slide_x, slide_held),
         ]
 
     # Running values of the loop (``kept``: 1 while every interval so far was kept).
@@ -302,6 +336,10 @@ def _chain(
         ca.MX(0),
         ca.MX.zeros(core.size1_out(core.index_out("guards"))),
         extra["next_sample"],
+        inputs[held_index],
+        ca.MX(0),
+        extra["time"],
+        x0,
         inputs[held_index],
     ]
     values = interval(values, first=True)
@@ -319,14 +357,19 @@ def _chain(
         for _ in range(slots - 1):
             live = ca.logic_and(values[5], ca.logic_not(reached(values[1], end_time, ops)))
             values = list(later(live, *values, *constants))
-    x, time, _, step_length, sample, _, intervals, guards_kept, next_kept, held_kept = values
+    x, time, _, step_length, sample, _, intervals, guards_kept, next_kept, held_kept = values[:10]
+    fastest, slide_time, slide_x, slide_held = values[10:]
     arguments = list(inputs)
     arguments[held_index] = held_kept
     observed = observation(x, *arguments)  # (where it stopped, under the input held there)
     return ca.Function(
         f"{functions.stance_leg}_{functions.kind}_{name}",
         [x0, *inputs, tol, *extra.values()],
-        [intervals, x, time, guards_kept, step_length, sample, next_kept, *observed],
+        [
+            *(intervals, x, time, guards_kept, step_length, sample, next_kept),
+            *(fastest, slide_time, slide_x, slide_held),
+            *observed,
+        ],
         ["x", *names, "tol", *extra],
         [*_CHAIN_OUTPUTS, *OBSERVE_OUTPUTS],
     )

@@ -84,6 +84,9 @@ class HybridSimulator:
             Python loop (the reference implementation, and the path of every event anyway), as
             does the environment variable ``SLIPPERY_BIPED_SAMPLE_CHAINS=0``.
         compile: generate and compile C for the integrators (else CasADi's virtual machine).
+        track_slides: under a sample clock, report in each advance's result the sample at
+            which a grounded foot slid fastest (:class:`~.events.SlideSample`), which a friction
+            estimate reads: a slide of a few milliseconds often lies between two advances' ends.
 
     ``friction`` (a :class:`FrictionField`) may be replaced between resets: compiled functions
     take mu as an input, so another ground needs no recompilation.
@@ -108,6 +111,7 @@ class HybridSimulator:
         compile: bool = True,
         sample_clock: SampleClock | None = None,
         samples_per_call: int | None = 11,
+        track_slides: bool = False,
     ):
         check_settings(
             max_substep=max_substep,
@@ -154,6 +158,7 @@ class HybridSimulator:
             rebound_speed=float(rebound_speed),
         )
         self._loop = AdvanceLoop(self._rules, self._recorder, int(max_calls_per_advance))
+        self._loop.track_slides = bool(track_slides) and sample_clock is not None
         self._is_reset = False
 
     # ----------------------------------------------------------------- state and accessors
@@ -367,6 +372,7 @@ class HybridSimulator:
             duration=motion.time - start_time,
             impact_loss=motion.impact_loss - start_loss,
             fault=motion.fault,
+            fastest_slide=self._loop.fastest_slide,
             **dict(zip(ACCOUNTS, delta.tolist(), strict=True)),
         )
 

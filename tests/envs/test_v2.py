@@ -161,6 +161,58 @@ def test_the_friction_estimate_is_observed_and_finds_mu_on_ice():
     assert "friction_estimate" not in plain.reset(seed=0)[1]
 
 
+def _estimates_after_first_slide(**kwargs) -> tuple[float, float]:
+    """mu 0.2, seed 0: the estimate one control period after the first slide that a robot's
+    1 kHz readout can see (a foot faster than the estimator's 1 mm/s), and one walking step
+    (0.6 s) later. That slide lasts 7.6 ms after the first touchdown and starts 30 us before a
+    period ends, so every period's end sees the foot almost at rest."""
+    made = gym.make(LATEST_ENV_ID, friction=0.2, observe_friction_estimate=True, **kwargs)
+    made.reset(seed=0)
+    sim = made.unwrapped._backend.simulator
+    first = None
+    estimates = []
+    for _ in range(200):
+        _, _, terminated, _, info = made.step(np.zeros(4))
+        assert not terminated, info["termination_reason"]
+        estimates.append(info["friction_estimate"])
+        seen = [event.time for event in sim.events if event.edge == "s->0"]
+        if first is None and seen:
+            first = len(estimates)  # (the period in which the slide stopped)
+    assert first is not None, "the feet never slid"
+    return estimates[first - 1], estimates[first - 1 + 60]
+
+
+def test_the_estimate_reads_a_slide_between_two_periods_ends_with_friction_estimate_samples():
+    """With ``friction_estimate_samples`` the slide is read at its fastest sample, within the
+    period it ends in; at the periods' ends alone the estimate keeps its prior through it."""
+    sampled, step_later = _estimates_after_first_slide(friction_estimate_samples=True)
+    assert sampled == pytest.approx(0.2, rel=1e-6)
+    assert step_later == pytest.approx(0.2, rel=1e-6)
+    at_ends, _ = _estimates_after_first_slide()
+    assert at_ends == 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({}, "observe_friction_estimate=True"),
+        ({"observe_friction_estimate": True, "physics": "mujoco"}, "physics='hybrid'"),
+        ({"observe_friction_estimate": True, "friction_estimate_samples": "yes"}, "True or False"),
+    ],
+)
+def test_friction_estimate_samples_needs_an_estimate_and_the_hybrid_samples(kwargs, message):
+    kwargs = {"friction_estimate_samples": True, **kwargs}
+    with pytest.raises((ValueError, TypeError), match=message):
+        gym.make(LATEST_ENV_ID, **kwargs)
+
+
+@pytest.mark.filterwarnings("ignore:.*out of date.*:DeprecationWarning")
+def test_friction_estimate_samples_needs_a_sampled_reference():
+    """v1's reference is continuous: it has no samples to read."""
+    with pytest.raises(ValueError, match="reference_rate"):
+        gym.make("SlipperyBiped-v1", observe_friction_estimate=True, friction_estimate_samples=True)
+
+
 def test_the_fall_limits_are_arguments():
     """As Walker2d-v5's ``healthy_z_range``: the hip height and torso pitch that end an episode
     are env arguments (0.55 m and 0.6 rad by default), checked like the others."""

@@ -3,7 +3,8 @@
 A chain takes the event-free sample intervals of a control period in one compiled call and leaves
 every event to the Python loop (see :mod:`slippery_biped_env.hybrid.sample_chain`). With and
 without it, a simulation must have the same events at the same times (1e-9 s) and the same states
-(1e-9); it is built to agree bit for bit. Each case also checks that the chain did take a share of
+(1e-9), and report the same fastest slide of each period (the sample the friction estimate
+reads); it is built to agree bit for bit. Each case also checks that the chain did take a share of
 the intervals, so that a chain that never runs cannot pass.
 """
 
@@ -37,6 +38,7 @@ def _twins(amber, gait_name: str, friction, controller: str) -> list[HybridSimul
             tolerance=1e-8,
             sample_clock=SampleClock.from_rate(1000),
             samples_per_call=samples_per_call,
+            track_slides=True,
         )
         sim.reset_at_touchdown(*gait.pre_impact, gait.stance_leg)
         sims.append(sim)
@@ -44,10 +46,10 @@ def _twins(amber, gait_name: str, friction, controller: str) -> list[HybridSimul
 
 
 def _run_both(sims: list[HybridSimulator], periods: int, amplitude: float, seed: int = 0):
-    """Advance both under the same random held inputs; the domains each period started in, and
-    how many intervals the chain took in each."""
+    """Advance both under the same random held inputs; the domains each period started in, how
+    many intervals the chain took in each, and each period's fastest slide."""
     rng = np.random.default_rng(seed)
-    chained, domains = [], []
+    chained, domains, slides = [], [], []
     for _ in range(periods):
         held = amplitude * rng.uniform(-1.0, 1.0, 4)
         before = sims[0].sample_interval_counts["chain"]
@@ -58,13 +60,30 @@ def _run_both(sims: list[HybridSimulator], periods: int, amplitude: float, seed:
         assert np.abs(sims[0].qd - sims[1].qd).max() <= 1e-9
         assert sims[0].totals == pytest.approx(sims[1].totals, abs=1e-9)
         _same_observation(sims)
+        _same_slide(results)
+        slides.append(results[0].fastest_slide)
         assert (results[0].fault is None) == (results[1].fault is None)
         if results[0].fault is not None:
             assert results[0].fault.reason == results[1].fault.reason
             break
     _same_events(sims)
     assert sims[1].sample_interval_counts["chain"] == 0
-    return domains, chained
+    return domains, chained, slides
+
+
+def _same_slide(results) -> None:
+    """The period's fastest slide: the same sample, whichever took its interval."""
+    chained, looped = (result.fastest_slide for result in results)
+    assert (chained is None) == (looped is None)
+    if chained is None:
+        return
+    assert abs(chained.time - looped.time) <= 1e-9
+    assert chained.speed == pytest.approx(looped.speed, rel=1e-9, abs=1e-12)
+    assert np.abs(chained.q - looped.q).max() <= 1e-9
+    assert np.abs(chained.qd - looped.qd).max() <= 1e-9
+    assert np.allclose(chained.qdd, looped.qdd, rtol=1e-9, atol=1e-9)
+    assert np.allclose(chained.torque, looped.torque, rtol=1e-9, atol=1e-9)
+    assert chained.stance_leg == looped.stance_leg and chained.modes == looped.modes
 
 
 #: What an observation holds (:class:`slippery_biped_env.hybrid.Observation`).
@@ -95,7 +114,9 @@ def test_the_chain_reproduces_the_loop_on_the_stored_gaits(amber, gait, mu, cont
     """1.5 s of each gait (several steps, each with its impact, and slips where the gait slips)
     under small random residuals: most intervals go through the chain, with the same result."""
     sims = _twins(amber, gait, mu, controller)
-    _run_both(sims, 150, amplitude=2.0)
+    _, _, slides = _run_both(sims, 150, amplitude=2.0)
+    if gait.startswith("slippery") and mu < 0.2:  # (the slippery gait slips on purpose)
+        assert any(slide is not None and slide.speed > 1e-3 for slide in slides)
     counts = sims[0].sample_interval_counts
     assert sum(1 for e in sims[0].events if e.is_impact) >= 2
     assert counts["chain"] > 4 * counts["loop"]
@@ -105,9 +126,11 @@ def test_the_chain_reproduces_the_loop_in_double_support(amber):
     """On ice (mu = 0.05) the slippery gait ends in double support, both feet sliding: the chain
     takes double-support intervals too, with the same events and states."""
     sims = _twins(amber, "slippery-0.30", 0.05, "pd")
-    domains, chained = _run_both(sims, 150, amplitude=1.0)
+    domains, chained, slides = _run_both(sims, 150, amplitude=1.0)
     in_double = [n for domain, n in zip(domains, chained, strict=True) if domain is Domain.DOUBLE]
     assert in_double and sum(in_double) > 0
+    both_down = [s for s in slides if s is not None and all(m.kind != "flight" for m in s.modes)]
+    assert both_down, "no slide of double support was reported"
 
 
 def test_the_chain_reproduces_the_loop_across_friction_patches(amber):
