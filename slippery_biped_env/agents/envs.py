@@ -91,14 +91,20 @@ class FrictionBands(gym.Wrapper):
             raise ValueError(f"the friction bands' shares must sum to 1, not {total:g}")
         return tuple(checked)
 
+    def draw(self) -> tuple[int, float]:
+        """The next episode's band (its index) and mu: the band with probability ``share``,
+        then mu log-uniformly inside it."""
+        generator = self._generator
+        band = int(generator.choice(len(self.bands), p=self._shares))
+        low, high, _ = self.bands[band]
+        return band, float(np.exp(generator.uniform(np.log(low), np.log(high))))
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         options = dict(options or {})
         if seed is not None:  # (a stream of its own, from the same seed as the env's)
             self._generator = np.random.default_rng([seed, 31337])
-        generator = self._generator
-        self._band = int(generator.choice(len(self.bands), p=self._shares))
-        low, high, _ = self.bands[self._band]
-        options.setdefault("friction", float(np.exp(generator.uniform(np.log(low), np.log(high)))))
+        self._band, mu = self.draw()
+        options.setdefault("friction", mu)
         observation, info = self.env.reset(seed=seed, options=options)
         info["friction_band"], info["friction_band_count"] = self._band, len(self.bands)
         return observation, info

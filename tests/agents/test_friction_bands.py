@@ -34,6 +34,21 @@ def test_each_band_gets_its_share_and_mu_lies_in_it(env):
         assert abs(counts[band] / 200 - share) < 0.1  # (binomial sd at most 0.035)
 
 
+def test_ten_thousand_draws_give_the_stated_shares_log_uniformly_inside_each_band(env):
+    """The bands' shares within 5 binomial standard deviations (at most 0.025 here), every mu
+    inside its band, and log mu uniform there: its mean at the band's log midpoint, within 5
+    standard errors."""
+    draws = 10_000
+    env.reset(seed=1)
+    bands, mus = np.array([env.draw() for _ in range(draws)]).T
+    for index, (low, high, share) in enumerate(BANDS):
+        inside = mus[bands == index]
+        assert abs(inside.size / draws - share) <= 5 * np.sqrt(share * (1 - share) / draws)
+        assert ((low <= inside) & (inside <= high)).all()
+        fraction = (np.log(inside) - np.log(low)) / (np.log(high) - np.log(low))
+        assert abs(fraction.mean() - 0.5) <= 5 * np.sqrt(1 / 12 / inside.size)
+
+
 def test_a_seed_gives_the_same_draw_and_an_explicit_friction_wins(env):
     first = env.reset(seed=5)[1]["mu"]
     assert env.reset(seed=5)[1]["mu"] == first
