@@ -13,10 +13,12 @@ change under the stance foot, the steps it takes until the estimate is within 10
 (a drop is found by the first slide; a rise only as far as the sticking foot's force ratio
 bounds it, which is all that Coulomb's law lets a robot know without slipping).
 
-``--samples`` runs the estimate with ``friction_estimate_samples=True``: besides each control
-period's end it reads the sample (1 kHz) at which a foot slid fastest in the period.
+The estimate reads, besides each control period's end, the sample (1 kHz) at which a foot slid
+fastest in the period (the env's default); ``--period-ends`` runs it with
+``friction_estimate_samples=False``, the periods' ends alone, for comparison.
 
-Run: ``PYTHONPATH=. python benchmarks/friction_estimate.py [--seeds 3] [--seconds 10] [--samples]``.
+Run: ``PYTHONPATH=. python benchmarks/friction_estimate.py [--seeds 3] [--seconds 10]
+[--period-ends]``.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ PATCHES = ((1.5, 3.5, 0.05),)
 
 
 def step_ends(
-    mu, seed: int, seconds: float, controller: str, patches=None, samples: bool = False
+    mu, seed: int, seconds: float, controller: str, patches=None, samples: bool = True
 ) -> list[dict]:
     """At every walking step's end: the true mu under the (new) stance foot and the estimate at
     the end of the control period in which the step ended (``mu``, ``estimate``), and, as they
@@ -91,16 +93,19 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--controller", default="pd")
     parser.add_argument(
-        "--samples", action="store_true", help="also read each period's fastest-sliding sample"
+        "--period-ends",
+        action="store_true",
+        help="read the periods' ends alone, not each period's fastest-sliding sample",
     )
     args = parser.parse_args()
-    print(f"friction_estimate_samples={args.samples}, {args.controller}, {args.seeds} seeds\n")
+    samples = not args.period_ends
+    print(f"friction_estimate_samples={samples}, {args.controller}, {args.seeds} seeds\n")
     print("| mu | slid | error one step after the first slide | largest later error |")
     print("|---|---|---|---|")
     for mu in tqdm(MU_GRID, desc="mu grid"):
         first, later, slid_runs = [], [], 0
         for seed in range(args.seeds):
-            rows = step_ends(mu, seed, args.seconds, args.controller, samples=args.samples)
+            rows = step_ends(mu, seed, args.seconds, args.controller, samples=samples)
             after = [row for row in rows if row["slid_before"]]
             if after:
                 slid_runs += 1
@@ -111,7 +116,7 @@ def main() -> None:
         tqdm.write(f"| {mu:g} | {slid_runs}/{args.seeds} | {worst_first:.2%} | {worst_later:.2%} |")
     print("\nPatch layout (dry 1.0, ice 0.05 from 1.5 to 3.5 m):")
     for seed in range(args.seeds):
-        rows = step_ends(1.0, seed, 3 * args.seconds, args.controller, PATCHES, args.samples)
+        rows = step_ends(1.0, seed, 3 * args.seconds, args.controller, PATCHES, samples)
         changes, previous, found_after = [], None, None
         for index, row in enumerate(rows):
             if row["mu"] != previous:

@@ -33,8 +33,9 @@ one that sticks bounds mu from below. On ground of moderate friction the only sl
 walking gait are the few milliseconds after its impacts, which a 10 ms update of the force ratio
 often misses: at mu = 0.2 a slide of 7.6 ms, peaking at 5 mm/s, can start 30 us before one
 period's end and stop before the next. An estimator that runs at the controller's rate sees it.
-The env feeds it that way with ``friction_estimate_samples=True``: besides each period's end, it
-reads the period's sample at which a foot slid fastest (:class:`~slippery_biped_env.hybrid.events.
+The env feeds it that way on the hybrid physics (``friction_estimate_samples``, on by default
+where the samples exist): besides each period's end, it reads the period's sample at which a
+foot slid fastest (:class:`~slippery_biped_env.hybrid.events.
 SlideSample`), where the foot is surely sliding; every sample of a slide gives the same ratio.
 
 Forgetting rule, carried across steps, per foot (each foot stands on its own ground, and on a

@@ -130,11 +130,13 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     the model, read through Coulomb's law (a sliding foot measures mu, a sticking one bounds it
     from below; an impact is read from its velocity jump), from 1.0 (dry ground) until the
     ground says otherwise. ``observe_friction`` is the oracle. It reads the end of each control
-    period; with ``friction_estimate_samples`` also the sample (of the 1 kHz reference) at which a
-    foot slid fastest in the period, as an estimator running at the controller's rate would. On
-    ground of moderate friction (mu = 0.2) the only slides are a few milliseconds after a
-    touchdown, and the first often begins and ends between two periods' ends: read at the
-    periods' ends alone, the estimate can stay at 1.0 for a step or two after it.
+    period and, on the hybrid physics with its sampled reference, also the sample (of the 1 kHz
+    reference) at which a foot slid fastest in the period, as an estimator running at the
+    controller's rate would (``friction_estimate_samples``). On ground of moderate friction
+    (mu = 0.2) the only slides are a few milliseconds after a touchdown, and the first often
+    begins and ends between two periods' ends: read at the periods' ends alone
+    (``friction_estimate_samples=False``, and MuJoCo's soft contact), the estimate can stay at
+    1.0 for a step or two after it.
 
     ## Adaptive reference
     ``gait="adaptive-0.30"`` runs every shipped gait of 0.30 m/s, sticky and slippery, and picks
@@ -250,8 +252,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     | ``max_torso_pitch`` | ``0.6`` | rad: a torso pitched beyond it is a fall (``torso_pitch``) |
     | ``observe_friction`` | ``False`` | append mu to the observation |
     | ``observe_friction_estimate`` | ``False`` | append the robot's estimate of mu (also in info) |
-    | ``friction_estimate_samples`` | ``False`` | the estimate also reads, in each control period,
-    the reference's sample at which a foot slid fastest (``physics="hybrid"``, sampled reference) |
+    | ``friction_estimate_samples`` | ``None`` | the estimate also reads, in each control period,
+    the reference's sample at which a foot slid fastest; ``None``: wherever there are such samples
+    (``physics="hybrid"`` with a sampled reference), ``False``: the periods' ends only |
     | ``progress_reward_weight`` | ``0.0`` (v0: ``1.0``) | weight of ``reward_progress`` |
     | ``survival_reward_weight`` | ``1.0`` | weight of ``reward_survival`` |
     | ``energy_cost_weight`` | ``1.0`` | weight of ``reward_energy`` |
@@ -349,7 +352,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         max_torso_pitch: float = WalkingTask.max_pitch_rad,
         observe_friction: bool = False,
         observe_friction_estimate: bool = False,
-        friction_estimate_samples: bool = False,
+        friction_estimate_samples: bool | None = None,
         progress_reward_weight: float = 1.0,
         survival_reward_weight: float = 1.0,
         energy_cost_weight: float = 1.0,
@@ -385,9 +388,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         observe_friction_estimate = arguments.flag(
             "observe_friction_estimate", observe_friction_estimate
         )
-        friction_estimate_samples = arguments.flag(
-            "friction_estimate_samples", friction_estimate_samples
-        )
+        if friction_estimate_samples is not None:
+            friction_estimate_samples = arguments.flag(
+                "friction_estimate_samples", friction_estimate_samples
+            )
         weights = RewardWeights(
             arguments.finite_number("progress_reward_weight", progress_reward_weight),
             arguments.finite_number("survival_reward_weight", survival_reward_weight),
@@ -451,8 +455,13 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self.reference_rate = reference_rate
         clock = None if reference_rate is None else SampleClock.from_rate(reference_rate)
         estimates = observe_friction_estimate or (self.adaptive is not None and not adaptive_oracle)
-        if friction_estimate_samples:
+        if friction_estimate_samples is None:  # (wherever the samples exist)
+            friction_estimate_samples = (
+                estimates and physics == "hybrid" and reference_rate is not None
+            )
+        elif friction_estimate_samples:
             _check_sample_reading(estimates, physics, reference_rate)
+        #: Whether the friction estimate also reads each period's fastest-sliding sample.
         self.friction_estimate_samples = friction_estimate_samples
         options: dict[str, Any] = {"sample_clock": clock}
         if friction_estimate_samples:

@@ -182,14 +182,26 @@ def _estimates_after_first_slide(**kwargs) -> tuple[float, float]:
     return estimates[first - 1], estimates[first - 1 + 60]
 
 
-def test_the_estimate_reads_a_slide_between_two_periods_ends_with_friction_estimate_samples():
-    """With ``friction_estimate_samples`` the slide is read at its fastest sample, within the
-    period it ends in; at the periods' ends alone the estimate keeps its prior through it."""
-    sampled, step_later = _estimates_after_first_slide(friction_estimate_samples=True)
+def test_the_estimate_reads_a_slide_between_two_periods_ends_at_its_fastest_sample():
+    """By default (``friction_estimate_samples`` on, the hybrid physics has samples) the slide
+    is read at its fastest sample, within the period it ends in; at the periods' ends alone
+    (``friction_estimate_samples=False``) the estimate keeps its prior through it."""
+    sampled, step_later = _estimates_after_first_slide()
     assert sampled == pytest.approx(0.2, rel=1e-6)
     assert step_later == pytest.approx(0.2, rel=1e-6)
-    at_ends, _ = _estimates_after_first_slide()
+    assert _estimates_after_first_slide(friction_estimate_samples=True)[0] == sampled
+    at_ends, _ = _estimates_after_first_slide(friction_estimate_samples=False)
     assert at_ends == 1.0
+
+
+def test_the_estimate_reads_the_periods_ends_where_there_are_no_samples_to_read():
+    """MuJoCo's soft contact, and a continuous reference, have no slide samples: the default
+    reads the periods' ends there, and asking for samples is an error (below)."""
+    made = gym.make(LATEST_ENV_ID, observe_friction_estimate=True, physics="mujoco")
+    assert made.unwrapped.friction_estimate_samples is False
+    hybrid = gym.make(LATEST_ENV_ID, observe_friction_estimate=True)
+    assert hybrid.unwrapped.friction_estimate_samples is True
+    assert gym.make(LATEST_ENV_ID).unwrapped.friction_estimate_samples is False  # (no estimate)
 
 
 @pytest.mark.parametrize(
