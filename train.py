@@ -18,10 +18,9 @@ slippery_biped_env.agents.builders.AGENTS.
 
 With --seeds, each seed is a training of its own in <run-dir>/seed<N>, run as parallel tasks by
 eval.py's executors (slippery_biped_env.evaluation.executors): a pool of local processes, --workers
-at a time, or
-Ray tasks with --executor ray (--address for a cluster whose nodes have this package). A signal
-stops every training at its next rollout with a checkpoint; resuming with the same --seeds and
-the same --run-dir goes on with the seeds that did not finish.
+at a time, or Ray tasks with --executor ray (--address for a cluster whose nodes have this package).
+A signal stops every training at its next rollout with a checkpoint; resuming with the same --seeds
+and the same --run-dir goes on with the seeds that did not finish.
 """
 
 from __future__ import annotations

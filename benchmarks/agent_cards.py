@@ -1,5 +1,4 @@
-"""Write the shipped agents' evaluation into their cards, from slippery_biped_env.evaluation runs'
-results.csv.
+"""Write the shipped agents' evaluation into their cards, from evaluation runs' results.csv.
 
 The learning results of the agents' protocol: 30 s episodes, seeds not used in training
 (training seeds count from 0; these from 1000), 20 seeds per grid mu, each agent's own PD

@@ -1,16 +1,15 @@
 """SB3 PPO training throughput (env steps per second) on SlipperyBiped against Walker2d-v5.
 
 Both run residual PPO's settings from ``slippery_biped_env.agents.builders`` (n_envs, network,
-n_steps, batch size,
-epochs), the same wrappers (SB3's Monitor, a DummyVecEnv, VecNormalize on observations) and one
-torch thread, in this process. Their rollouts alternate (one of each, then again), so a machine
-that other jobs share slows both alike. Each rollout is collected and learned from, as in
-training; the first of each is a warm-up and not timed. SlipperyBiped runs as ``train.py`` trains
-it (the newest version, residual mode, friction drawn from [0.05, 1]). The ratio at 1 means the
-env costs PPO no more than Walker2d does; the target is at least 1.2. SB3's own cost per step
-bounds that ratio, so the env's share of PPO's step time is reported too: the same vectorised
-envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's time. A
-third row runs SlipperyBiped as ``train.py`` now steps it: one batched VectorEnv behind
+n_steps, batch size, epochs), the same wrappers (SB3's Monitor, a DummyVecEnv, VecNormalize on
+observations) and one torch thread, in this process. Their rollouts alternate (one of each, then
+again), so a machine that other jobs share slows both alike. Each rollout is collected and learned
+from, as in training; the first of each is a warm-up and not timed. SlipperyBiped runs as
+``train.py`` trains it (the newest version, residual mode, friction drawn from [0.05, 1]). The ratio
+at 1 means the env costs PPO no more than Walker2d does; the target is at least 1.2. SB3's own cost
+per step bounds that ratio, so the env's share of PPO's step time is reported too: the same
+vectorised envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's
+time. A third row runs SlipperyBiped as ``train.py`` now steps it: one batched VectorEnv behind
 ``slippery_biped_env.agents.envs.VectorEnvAdapter``
 (``slippery_biped_env.agents.envs.make_vec_env``, with its episode summaries).
 

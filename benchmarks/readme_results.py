@@ -4,8 +4,7 @@ Each row is one policy (a shipped agent, or a reference controller on a gait), r
 ``results.csv`` that ``eval.py`` wrote and that is kept under ``benchmarks/results/``: the lowest
 grid mu at which it walks in at least 95 % of episodes (as the RL protocol defines it,
 :mod:`slippery_biped_env.evaluation.seeds`), and its speed and MCOT+ on dry ground. The figures
-beside the table
-are ``eval.py``'s own, copied from the run that measured the agents.
+beside the table are ``eval.py``'s own, copied from the run that measured the agents.
 
     python benchmarks/readme_results.py            # rewrite the README's table
     python benchmarks/readme_results.py --check    # exit 1 if the README's table is stale

@@ -1,13 +1,12 @@
 """slippery_biped_env: bipedal walking on slippery ground (Ma, Or and Ames, AMBER-3M).
 
 Layout, dependencies pointing one way: ``model`` (MJCF robots) -> ``dynamics`` (symbolic rigid-body
-model, compiled evaluation) -> ``hybrid`` (stick/slip simulator) -> ``control`` (HZD controllers)
--> ``gait`` (optimiser, library, stability) -> ``envs`` (``SlipperyBiped-v0`` to ``-v2``,
-registered on import) -> ``agents`` (the reference policy, the residual and plain RL agents, the
-shipped checkpoints) -> ``evaluation`` (the harness behind ``eval.py``). ``agents`` and
-``evaluation`` pull in torch and stable-baselines3, so importing this package does not import
-them. ``atomic`` (files and folders written whole or not at all) imports none of them, so every
-layer writes through it.
+model, compiled evaluation) -> ``hybrid`` (stick/slip simulator) -> ``control`` (HZD controllers) ->
+``gait`` (optimiser, library, stability) -> ``envs`` (``SlipperyBiped-v0`` to ``-v2``, registered on
+import) -> ``agents`` (the reference policy, the residual and plain RL agents, the shipped
+checkpoints) -> ``evaluation`` (the harness behind ``eval.py``). ``agents`` and ``evaluation`` pull
+in torch and stable-baselines3, so importing this package does not import them. ``atomic`` (files
+and folders written whole or not at all) imports none of them, so every layer writes through it.
 
 ``agents`` and ``evaluation`` live here, not at the top level, because both names are taken on
 the package index by unrelated projects: installed at the top level, either would overwrite or be

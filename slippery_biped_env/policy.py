@@ -1,9 +1,8 @@
 """What acts in the env: anything with stable-baselines3's ``predict``; and the reference alone.
 
-:class:`Policy` is the one definition of that interface. The policies of ``agents`` declare it
-(the zero-residual reference, exported policies, SB3 models behind their statistics) and
-``evaluation`` runs any object that has it (``slippery_biped_env.evaluation.policies.Policy`` is
-this class). It
+:class:`Policy` is the one definition of that interface. The policies of ``agents`` declare it (the
+zero-residual reference, exported policies, SB3 models behind their statistics) and ``evaluation``
+runs any object that has it (``slippery_biped_env.evaluation.policies.Policy`` is this class). It
 lives here, below both, because ``agents`` may not import ``evaluation``, and importing ``agents``
 would cost ``evaluation`` torch and SB3 at import time. It imports nothing of the package.
 

@@ -6,9 +6,8 @@ Every agent has SB3's ``predict(obs, state=None, episode_start=None, determinist
 :class:`ReferencePolicy` (the zero residual) and the trained agents that ship with the package
 (:func:`shipped_agents`, read without unpickling). ``train.py`` trains them;
 :mod:`slippery_biped_env.agents.builders` holds every default,
-:mod:`slippery_biped_env.agents.warm_start` kick-starts a residual agent
-from another reference controller, :mod:`slippery_biped_env.agents.curves` draws a run's learning
-curves.
+:mod:`slippery_biped_env.agents.warm_start` kick-starts a residual agent from another reference
+controller, :mod:`slippery_biped_env.agents.curves` draws a run's learning curves.
 """
 
 import warnings

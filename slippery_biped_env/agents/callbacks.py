@@ -2,8 +2,7 @@
 
 SB3 logs returns and lengths; a walking agent is judged by other numbers. This callback reads the
 summary that :class:`slippery_biped_env.agents.envs.EpisodeSummary` puts into each episode's last
-``info`` and
-records, averaged over the episodes that ended since SB3 last wrote its logs:
+``info`` and records, averaged over the episodes that ended since SB3 last wrote its logs:
 
 * ``walking/fall_rate``, ``walking/fault_rate``, ``walking/walk_rate`` (survived at >= half the
   nominal speed), ``walking/speed_mps``, ``walking/mcot_plus`` (episodes that made progress),

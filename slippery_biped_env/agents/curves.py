@@ -1,10 +1,9 @@
 """Learning curves of a training run, from its TensorBoard logs to a CSV and a figure.
 
-A shipped agent's card states what it reached; its curves show how, and whether more steps
-would have helped: walk rate per friction band
-(:data:`slippery_biped_env.agents.callbacks.MU_BANDS`), speed, MCOT+,
-fall rate and return over the env steps. ``train.py`` writes them beside every exported policy
-(``learning_curves.csv``, ``learning_curves.png``); for an earlier run,
+A shipped agent's card states what it reached; its curves show how, and whether more steps would
+have helped: walk rate per friction band (:data:`slippery_biped_env.agents.callbacks.MU_BANDS`),
+speed, MCOT+, fall rate and return over the env steps. ``train.py`` writes them beside every
+exported policy (``learning_curves.csv``, ``learning_curves.png``); for an earlier run,
 
     python -m slippery_biped_env.agents.curves runs/<run> slippery_biped_env/agents/shipped/<agent>
 

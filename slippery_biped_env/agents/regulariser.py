@@ -1,13 +1,12 @@
 """A behaviour-cloning term that keeps a skill while RL refines the rest of the policy.
 
-Residual PPO forgets the low-friction edge: edge episodes are a small share of training, and as
-the dry-ground gait is refined the policy drifts away from what walked on ice. A warm start
+Residual PPO forgets the low-friction edge: edge episodes are a small share of training, and as the
+dry-ground gait is refined the policy drifts away from what walked on ice. A warm start
 (:mod:`slippery_biped_env.agents.warm_start`) writes that skill into the policy once; this term
-holds it there. Its
-demonstrations are the demonstrator's residual
-(:class:`~slippery_biped_env.agents.warm_start.ExpertResidual`: the
-IO reference acting through the PD env) on the low-friction band only, collected once at the
-start, and every actor update of the RL algorithm then minimises
+holds it there. Its demonstrations are the demonstrator's residual
+(:class:`~slippery_biped_env.agents.warm_start.ExpertResidual`: the IO reference acting through the
+PD env) on the low-friction band only, collected once at the start, and every actor update of the RL
+algorithm then minimises
 
     L_RL + weight * mean ||a_det(s) - a_demo||^2
 

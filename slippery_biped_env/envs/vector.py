@@ -7,12 +7,11 @@ exactly as a single env made with the same arguments and reset with seed ``seed 
 observations, rewards, endings and infos, bit for bit (its friction, start noise and events are
 its own). It carries no checker or order-enforcing wrapper per robot.
 
-Autoreset: Gymnasium's same-step mode (``AutoresetMode.SAME_STEP``). When an env terminates or
-is truncated, it is reset within the same ``step``: the observation returned is the new
-episode's first, and ``infos["final_obs"]`` and ``infos["final_info"]`` (masked by
-``infos["_final_obs"]``) hold the ended episode's last observation and info. Stable-Baselines3
-expects exactly this (``slippery_biped_env.agents.envs.VectorEnvAdapter`` turns it into its
-``VecEnv``).
+Autoreset: Gymnasium's same-step mode (``AutoresetMode.SAME_STEP``). When an env terminates or is
+truncated, it is reset within the same ``step``: the observation returned is the new episode's
+first, and ``infos["final_obs"]`` and ``infos["final_info"]`` (masked by ``infos["_final_obs"]``)
+hold the ended episode's last observation and info. Stable-Baselines3 expects exactly this
+(``slippery_biped_env.agents.envs.VectorEnvAdapter`` turns it into its ``VecEnv``).
 
 Infos follow Gymnasium's vector convention (a dict of arrays with ``_key`` masks), built once per
 step; :meth:`SlipperyBipedVectorEnv.step_envs` returns each env's own info dict instead, which

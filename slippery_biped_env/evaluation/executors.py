@@ -3,12 +3,11 @@
 Each executor runs one picklable function on a list of items and hands every result back as it
 finishes (:meth:`Executor.map`); where it runs changes the scheduling only, never the results.
 ``eval.py`` runs :func:`slippery_biped_env.evaluation.runner.run_chunk` on chunks of episodes
-(:meth:`Executor.run`:
-a chunk is every seed of one env config, so a worker builds an env once and resets it per
-episode; chunks are handed out highest friction first, since those episodes survive longest and
-starting them early keeps the cores busy to the end). ``train.py --seeds`` runs one training per
-seed the same way. No distribution layer is built here: Ray schedules across a cluster when given
-``--address``.
+(:meth:`Executor.run`: a chunk is every seed of one env config, so a worker builds an env once and
+resets it per episode; chunks are handed out highest friction first, since those episodes survive
+longest and starting them early keeps the cores busy to the end). ``train.py --seeds`` runs one
+training per seed the same way. No distribution layer is built here: Ray schedules across a cluster
+when given ``--address``.
 """
 
 from __future__ import annotations

@@ -1,12 +1,11 @@
 """What the harness evaluates: the two reference controllers and the shipped agents, by name.
 
-The references are the env itself with a zero residual: ``reference-sticky`` runs the sticky
-gaits, ``reference-slippery`` the slippery ones, each under the PD and the IO-linearising
-controller. Shipped agents come from :func:`slippery_biped_env.agents.shipped_agents` (imported
-lazily: without the
-``agents`` package or its checkpoints the list is empty and the harness runs the references
-alone); each is evaluated in the env it was trained in, only the friction changes. So is any
-other exported policy, named by its folder (a training run's ``policy/``, for example
+The references are the env itself with a zero residual: ``reference-sticky`` runs the sticky gaits,
+``reference-slippery`` the slippery ones, each under the PD and the IO-linearising controller.
+Shipped agents come from :func:`slippery_biped_env.agents.shipped_agents` (imported lazily: without
+the ``agents`` package or its checkpoints the list is empty and the harness runs the references
+alone); each is evaluated in the env it was trained in, only the friction changes. So is any other
+exported policy, named by its folder (a training run's ``policy/``, for example
 ``--agents runs/mine/policy``).
 """
 

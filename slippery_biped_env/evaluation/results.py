@@ -27,8 +27,8 @@ which is what lets a rerun into the same folder pick up exactly the episodes sti
 | ``mcot_plus`` | MCOT+ over the steady window (after the transient); NaN without progress there |
 | ``slip_per_step_m`` | stance-foot slip per step over the steady window, m; NaN without a step |
 | ``patch_start_m`` | the transitions scenario: where the ice patch of friction ``mu`` starts, m |
-| | from the first stance foot (it is ``slippery_biped_env.evaluation.sweep.PATCH_LENGTH_M`` long,
-on dry ground); |
+| | from the first stance foot, on dry ground (the patch is |
+| | ``slippery_biped_env.evaluation.sweep.PATCH_LENGTH_M`` long); |
 | | NaN on uniform ground |
 | ``patch_speed_mps`` | the hip's mean speed from the patch's start to its far end, m/s; NaN if |
 | | it did not get there |

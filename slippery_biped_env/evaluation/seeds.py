@@ -1,14 +1,13 @@
 """Results over training seeds: one table per seed, their ranking, and the seed to ship.
 
-An agent that one lucky seed produces is not a result. The agents' protocol trains three
-seeds, ranks them by their lowest walkable mu and then by dry-ground MCOT+, and ships the median
-one. Its lowest walkable mu is the protocol's mu*: the lowest grid mu at which at least
-:data:`WALKABLE_RATE` of the episodes walk (:func:`slippery_biped_env.metrics.walks`), as the
-protocol defines it for the reference too. It does not ask, as the report's
+An agent that one lucky seed produces is not a result. The agents' protocol trains three seeds,
+ranks them by their lowest walkable mu and then by dry-ground MCOT+, and ships the median one. Its
+lowest walkable mu is the protocol's mu*: the lowest grid mu at which at least :data:`WALKABLE_RATE`
+of the episodes walk (:func:`slippery_biped_env.metrics.walks`), as the protocol defines it for the
+reference too. It does not ask, as the report's
 :func:`slippery_biped_env.evaluation.summary.lowest_walkable` does, that every higher grid mu walks
-as well: the
-protocol checks those separately, so a seed that faults on dry ground is not ranked as if it
-walked nowhere. A seed that walks nowhere ranks last. The interquartile means over seeds are
+as well: the protocol checks those separately, so a seed that faults on dry ground is not ranked as
+if it walked nowhere. A seed that walks nowhere ranks last. The interquartile means over seeds are
 :mod:`slippery_biped_env.evaluation.stats`'s.
 """
 
