@@ -24,6 +24,7 @@ import time
 import numpy as np
 import torch
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import VecNormalize
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
@@ -60,6 +61,7 @@ def main() -> None:
                 norm_reward=False,
             )
         model = build_model(AGENT, venv, seed=0, overrides={"n_steps": n_steps})
+        model.set_logger(Logger(folder=None, output_formats=[]))  # (no SB3-<date> temp folder)
         model.learn(rollout)  # warm-up: first resets, compilation caches, allocation
         models[env_id] = model
     elapsed = dict.fromkeys(models, 0.0)
