@@ -10,9 +10,7 @@ and folders written whole or not at all) imports none of them, so every layer wr
 
 ``agents`` and ``evaluation`` live here, not at the top level, because both names are taken on
 the package index by unrelated projects: installed at the top level, either would overwrite or be
-overwritten by them. The checkout's top-level ``agents/`` is a link to
-``slippery_biped_env/agents/``
-(the layout names it); importing it as ``agents`` from a checkout still works, with a warning.
+overwritten by them. The checkout's top-level ``agents/`` says so and points here.
 """
 
 from slippery_biped_env import envs as _envs  # noqa: F401  (registers the envs)

@@ -29,7 +29,11 @@ def test_the_readme_links_every_page():
     assert all(f"(docs/{page.name})" in readme for page in PAGES)
 
 
-@pytest.mark.parametrize("page", [*PAGES, DOCS.parent / "README.md"], ids=lambda page: page.name)
+@pytest.mark.parametrize(
+    "page",
+    [*PAGES, DOCS.parent / "README.md", DOCS.parent / "agents" / "README.md"],
+    ids=lambda page: page.relative_to(DOCS.parent).as_posix(),
+)
 def test_every_relative_link_resolves(page):
     """Links and pictures to files of the checkout, relative to the page, lead to files."""
     text = page.read_text(encoding="utf-8")

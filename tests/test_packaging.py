@@ -126,25 +126,13 @@ def test_the_wheel_installs_one_top_level_name(wheel):
     assert {top for top in tops if not top.endswith(".dist-info")} == {PACKAGE}
 
 
-def test_the_checkouts_agents_link_imports_with_a_deprecation_warning():
-    """The layout's top-level ``agents/`` is the package itself, and its old import name warns."""
-    assert (ROOT / "agents").resolve() == (ROOT / PACKAGE / "agents").resolve()
-    script = (
-        "import warnings\n"
-        "with warnings.catch_warnings(record=True) as caught:\n"
-        "    warnings.simplefilter('always')\n"
-        "    import agents\n"
-        "print(agents.shipped_agents()[0].name)\n"
-        "print(any('is slippery_biped_env.agents' in str(w.message) for w in caught))\n"
-    )
-    result = subprocess.run(
-        [sys.executable, "-c", script],
-        cwd=ROOT,
-        env={**os.environ, "PYTHONPATH": str(ROOT)},
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.split()[-1] == "True"
+def test_the_checkouts_agents_folder_holds_no_package_and_points_at_every_shipped_agent():
+    """The layout's top-level ``agents/`` is a README, not a package that a wheel would have to
+    install under the taken name; it links every shipped agent's card."""
+    folder = ROOT / "agents"
+    assert folder.is_dir() and not folder.is_symlink()
+    assert not list(folder.rglob("*.py"))
+    readme = (folder / "README.md").read_text(encoding="utf-8")
+    shipped = ROOT / PACKAGE / "agents" / "shipped"
+    for agent in (p for p in shipped.iterdir() if p.is_dir()):
+        assert f"(../{PACKAGE}/agents/shipped/{agent.name}/card.md)" in readme, agent.name

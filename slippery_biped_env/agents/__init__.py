@@ -10,19 +10,7 @@ Every agent has SB3's ``predict(obs, state=None, episode_start=None, determinist
 controller, :mod:`slippery_biped_env.agents.curves` draws a run's learning curves.
 """
 
-import warnings
-
 from slippery_biped_env.agents.exported import ShippedAgent, shipped_agents
 from slippery_biped_env.agents.reference import ReferencePolicy
 
 __all__ = ["ReferencePolicy", "ShippedAgent", "shipped_agents"]
-
-if __name__ == "agents":  # through the checkout's top-level link, by the name it had before 0.5
-    warnings.warn(
-        "the agents package is slippery_biped_env.agents: `agents` is taken on the package index "
-        "by an unrelated project, so it is not installed under that name. Importing it as "
-        "`agents` from a checkout is deprecated, and gives a second copy of the modules imported "
-        "that way",
-        DeprecationWarning,
-        stacklevel=2,
-    )
