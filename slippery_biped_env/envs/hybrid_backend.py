@@ -16,6 +16,7 @@ from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs.backend import PeriodReport, PhysicsBackend, Snapshot
 from slippery_biped_env.hybrid import FrictionField, HybridSimulator
 from slippery_biped_env.hybrid.controller import Controller
+from slippery_biped_env.hybrid.domains import FootModes
 from slippery_biped_env.hybrid.events import AdvanceResult, Event
 from slippery_biped_env.hybrid.sampling import SampleClock
 from slippery_biped_env.hybrid.steps import StepCounter
@@ -99,12 +100,8 @@ class HybridBackend:
         report.friction_work, report.slip_distance = result.friction_work, result.slip_distance
         report.impact_loss = result.impact_loss
         if (slide := result.fastest_slide) is not None:
-            labelling = self.biped.labellings[slide.stance_leg]
-            order = (slide.stance_leg, labelling.swing_leg)
-            grounded = {
-                leg: mode.kind != "flight" for leg, mode in zip(order, slide.modes, strict=True)
-            }
-            torque = labelling.torques_to_mujoco(slide.torque)
+            torque = self.biped.labellings[slide.stance_leg].torques_to_mujoco(slide.torque)
+            grounded = self._grounded(slide.stance_leg, slide.modes)
             report.fastest_slide = (slide.q, slide.qd, slide.qdd, torque, grounded)
         if result.fault is not None:
             report.termination = result.fault.reason
@@ -119,16 +116,16 @@ class HybridBackend:
         self.simulator.set_state(state["simulator"])
         self._steps.last_step_time = state["last_step"]
 
+    def _grounded(self, stance_leg: str, modes: FootModes) -> dict[str, bool]:
+        """Which feet are on the ground, by leg, from the (stance foot, other foot) modes."""
+        order = (stance_leg, self.biped.labellings[stance_leg].swing_leg)
+        return {leg: mode.kind != "flight" for leg, mode in zip(order, modes, strict=True)}
+
     def _report(self, events: list[Event]) -> PeriodReport:
-        legs = self.biped.leg_names
         impacts = []
         for event in events:
             if event.is_impact and event.modes_after is not None:
-                order = (event.stance_after, next(g for g in legs if g != event.stance_after))
-                grounded = {
-                    leg: mode.kind != "flight"
-                    for leg, mode in zip(order, event.modes_after, strict=True)
-                }
+                grounded = self._grounded(event.stance_after, event.modes_after)
                 impacts.append((event.q_after, event.qd_before, event.qd_after, grounded))
         return PeriodReport(
             events=[{"time": event.time, "edge": event.edge} for event in events],
