@@ -28,12 +28,15 @@ def solve_gait(
     verbose: bool = True,
     max_iterations: int = 1000,
     warm_start: Gait | None = None,
+    hessian: str = "exact",
 ) -> Gait:
     """Transcribe, guess, solve with IPOPT and return the gait (no stability analysis yet).
 
     The guess is the cold start of :func:`.guess.initial_guess`, or ``warm_start``'s orbit (a
     solved gait with the same phases, :func:`.guess.guess_from_gait`); the solver record says
-    which (``solver["warm_start"]``: the gait's name, or None)."""
+    which (``solver["warm_start"]``: the gait's name, or None). ``hessian`` is IPOPT's Hessian of
+    the Lagrangian: ``"exact"`` (the default: about half the iterations of the alternative, each
+    as cheap) or ``"limited-memory"`` (L-BFGS)."""
     started = time.perf_counter()
     nlp = HermiteSimpson(problem, biped)
     if warm_start is not None:
@@ -49,13 +52,18 @@ def solve_gait(
             phase_position=nlp.phase_position,
         )
     nlp.set_initial(guess)
-    try:
-        solution = nlp.solve(verbose=verbose, max_iterations=max_iterations)
-    except RuntimeError as error:
-        status = nlp.opti.stats().get("return_status", "unknown")
-        raise GaitOptimizationError(f"{problem.name}: IPOPT stopped with {status}") from error
-    stats = nlp.opti.stats()
+    solution = nlp.solve(
+        verbose=verbose,
+        max_iterations=max_iterations,
+        hessian=hessian,
+        warm=warm_start is not None,
+    )
+    stats = solution.stats
+    if not stats.get("success", False):
+        status = stats.get("return_status", "unknown")
+        raise GaitOptimizationError(f"{problem.name}: IPOPT stopped with {status}")
     value = solution.value
+    step_length_m, impulse = nlp.step_ends(solution)
     orbit, start = [], 0.0
     for phase in nlp.phases:
         duration = float(value(phase.duration))
@@ -64,10 +72,10 @@ def solve_gait(
             OrbitPhase(
                 domain=phase.domain,
                 time=times,
-                q=np.atleast_2d(value(phase.q)).T.copy(),
-                qd=np.atleast_2d(value(phase.qd)).T.copy(),
-                u=np.atleast_2d(value(phase.u)).T.copy(),
-                force=np.atleast_2d(value(phase.force)).T.copy(),
+                q=value(phase.q).T.copy(),
+                qd=value(phase.qd).T.copy(),
+                u=value(phase.u).T.copy(),
+                force=value(phase.force).T.copy(),
             )
         )
         start += duration
@@ -85,17 +93,17 @@ def solve_gait(
         alpha=np.asarray(value(nlp.alpha)),
         p0=float(value(nlp.p0)),
         p1=float(value(nlp.p1)),
-        step_length_m=float(value(nlp.step_length)),
+        step_length_m=step_length_m,
         step_duration_s=start,
         orbit=tuple(orbit),
         post_impact=(orbit[0].q[0].copy(), orbit[0].qd[0].copy()),
         pre_impact=(orbit[-1].q[-1].copy(), orbit[-1].qd[-1].copy()),
-        impulse=np.asarray(value(nlp.impulse)).ravel(),
-        cost=float(value(nlp.opti.f)),
+        impulse=impulse,
+        cost=solution.cost,
         solver={
             "solver": "ipopt",
             "linear_solver": "mumps",
-            "hessian": "limited-memory (L-BFGS)",
+            "hessian": "exact" if hessian == "exact" else "limited-memory (L-BFGS)",
             "transcription": "hermite-simpson",
             "intervals": [p.intervals for p in problem.phases],
             "warm_start": None if warm_start is None else warm_start.name,
