@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from slippery_biped_env.control import InputOutputLinearizing
-from slippery_biped_env.gait import GaitProblem
+from slippery_biped_env.gait import GaitProblem, load_gait, solve_gait
+from slippery_biped_env.gait.library import shipped_problem
 from slippery_biped_env.hybrid import HybridSimulator
 
 TOLERANCE = 1e-6  # on the collocation nodes, IPOPT's feasibility
@@ -67,3 +68,15 @@ def test_solution_respects_every_bound(amber, gait, problem):
         assert np.max(swing[:, 1]) >= problem.clearance_m - TOLERANCE
     impulse_x, impulse_z = gait.impulse
     assert impulse_z >= 0 and abs(impulse_x) <= problem.design_mu * impulse_z + TOLERANCE
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["slippery-0.30", "slippery-0.30-mu0.05", "sticky-0.42"])
+def test_a_shipped_gait_resolves_cold_to_its_stored_optimum(amber, name):
+    """The transcription and solver settings of today find the shipped gaits' optima again."""
+    shipped = load_gait(name)
+    problem = shipped_problem(shipped.family, shipped.speed_mps, shipped.design_mu)
+    gait = solve_gait(problem, biped=amber, verbose=False)
+    assert gait.cost == pytest.approx(shipped.cost, rel=1e-6)
+    np.testing.assert_allclose(gait.alpha, shipped.alpha, atol=1e-4)
+    assert gait.step_duration_s == pytest.approx(shipped.step_duration_s, rel=1e-5)
