@@ -7,8 +7,9 @@ slippery gait, friction drawn from [0.1, 1.0] per episode) with a zero residual 
 Walker2d-v5 with random actions. All run in this process, one after the other, on one core;
 episodes restart when they end. The ratio above 1 means the biped simulates faster than Walker2d.
 Targets: ``SlipperyBiped-v2`` on the exact backend at least 3x, on dry ground and at mu = 0.05;
-on MuJoCo at least 0.5x (its backend runs Python once per sample interval: contacts, modes,
-the sampled controller and the work integrals).
+on MuJoCo at least 0.5x (under v2's sample clock its backend runs each control period's
+blocks in one compiled call, :mod:`slippery_biped_env.envs.mujoco_loop`; v1's continuous
+controller still runs Python at every ``mj_step``).
 
 A batched row steps ``BATCH`` robots as one Gymnasium ``VectorEnv`` (``gym.make_vec`` with
 ``vectorization_mode="vector_entry_point"``, in this process) and gives their simulated seconds
@@ -26,9 +27,9 @@ timed without the simulator or the env around it, in a period of steady walking.
 restarts at every impact, so such a period holds ten samples and one interval split by the
 period's end: eleven intervals.
 
-Regression guard: ``--check`` measures the single-env ratio of v2 to Walker2d-v5 (dry ground and
-mu = 0.05) as the median of 3 alternating runs (this machine is noisy) and fails (exit status 1)
-when either falls more than 20 % below the figure recorded in
+Regression guard: ``--check`` measures the single-env ratio of v2 to Walker2d-v5 (dry ground,
+mu = 0.05, and on MuJoCo) as the median of 3 alternating runs (this machine is noisy) and fails
+(exit status 1) when any falls more than 20 % below the figure recorded in
 ``benchmarks/results/bench_env_recorded.json``; ``--record`` measures the same way and writes
 that file. Run ``--check`` before merging a change to the physics or the env.
 
@@ -116,7 +117,11 @@ def compiled_floor(wall_budget_s: float = 2.0) -> float:
 
 
 #: The rows the regression guard measures: (label, keyword arguments of the env).
-GUARD_ROWS = (("mu = 1.0", {"friction": 1.0}), ("mu = 0.05", {"friction": 0.05}))
+GUARD_ROWS = (
+    ("mu = 1.0", {"friction": 1.0}),
+    ("mu = 0.05", {"friction": 0.05}),
+    ("physics = mujoco", {"physics": "mujoco"}),
+)
 RECORDED = Path(__file__).parent / "results" / "bench_env_recorded.json"
 #: A ratio more than this far below the recorded one fails ``--check``.
 ALLOWED_DROP = 0.2

@@ -48,8 +48,10 @@ __all__ = [
     "CompiledFunction",
     "cache_directory",
     "compile_library",
+    "compile_source",
     "compile_to_c",
     "fallback_cache_directory",
+    "with_dense_outputs",
 ]
 
 #: No contraction of a*b+c into a fused multiply-add (GCC's default on targets that have one):
@@ -152,13 +154,16 @@ def _processor() -> str:
     return "\n".join(described)
 
 
-def _build(library_name: str, compiler: str, scratch: Path) -> bytes | str:
+def _build(
+    library_name: str, compiler: str, scratch: Path, link: tuple[str, ...] = ()
+) -> bytes | str:
     """The compiled library's bytes (for this processor if the compiler can), or the
-    compiler's complaint."""
+    compiler's complaint. ``link`` holds include and linker flags for the source's own
+    dependencies."""
     complaint = ""
     for flags in ((*_COMPILE_FLAGS, *_HOST_FLAGS), _COMPILE_FLAGS):
         result = subprocess.run(  # relative names: the same source gives the same bytes
-            [compiler, *flags, f"{library_name}.c", "-o", f"{library_name}.so", "-lm"],
+            [compiler, *flags, f"{library_name}.c", "-o", f"{library_name}.so", *link, "-lm"],
             capture_output=True,
             text=True,
             check=False,
@@ -207,24 +212,45 @@ def _library(functions: list[ca.Function], library_name: str, compiler: str) -> 
         for function in functions:
             generator.add(function)
         generator.generate(scratch + os.sep)
-        source = source_path.read_bytes()
-        flags = " ".join((*_COMPILE_FLAGS, *_HOST_FLAGS, _processor()))
-        key = hashlib.sha256(source + flags.encode()).hexdigest()[:20]
-        name = f"{library_name}_{key}.so"
-        primary, fallback = cache_directory(), fallback_cache_directory()
-        library = _cached(primary / name) or _cached(fallback / name)
-        if library is None:
-            data = _build(library_name, compiler, Path(scratch))
-            if isinstance(data, str):
-                _warn_once(
-                    f"build:{library_name}",
-                    f"compiling {library_name} failed, using CasADi's VM: {data}",
-                )
-                return None
-            library = _store_somewhere(primary, fallback, name, data)
-            if library is None:
-                return None
-    return library
+        return _source_library(source_path.read_bytes(), library_name, compiler, ())
+
+
+def compile_source(source: bytes, library_name: str, link: tuple[str, ...] = ()) -> Path | None:
+    """A C source of our own (CasADi's generated code among it, if it likes), compiled with the
+    flags of :func:`compile_library` and ``link``, cached the same way; None (with one warning)
+    where there is no compiler, the build fails or no cache can be written, or compilation is
+    switched off (``SLIPPERY_BIPED_COMPILE=0``)."""
+    if os.environ.get("SLIPPERY_BIPED_COMPILE", "1") == "0":
+        return None
+    compiler = _compiler()
+    if compiler is None:
+        _warn_once("compiler", f"no C compiler found: {library_name} runs in Python (slower)")
+        return None
+    try:
+        return _source_library(source, library_name, compiler, link)
+    except OSError as error:  # no scratch space for the source
+        _warn_once("scratch", f"cannot write {library_name}'s C source ({error})")
+        return None
+
+
+def _source_library(
+    source: bytes, library_name: str, compiler: str, link: tuple[str, ...]
+) -> Path | None:
+    """The intact cached library of a C source, built and stored if needed (None: no library)."""
+    flags = " ".join((*_COMPILE_FLAGS, *_HOST_FLAGS, *link, _processor()))
+    key = hashlib.sha256(source + flags.encode()).hexdigest()[:20]
+    name = f"{library_name}_{key}.so"
+    primary, fallback = cache_directory(), fallback_cache_directory()
+    library = _cached(primary / name) or _cached(fallback / name)
+    if library is not None:
+        return library
+    with tempfile.TemporaryDirectory() as scratch:
+        (Path(scratch) / f"{library_name}.c").write_bytes(source)
+        data = _build(library_name, compiler, Path(scratch), link)
+    if isinstance(data, str):
+        _warn_once(f"build:{library_name}", f"compiling {library_name} failed: {data}")
+        return None
+    return _store_somewhere(primary, fallback, name, data)
 
 
 def _cached(library: Path) -> Path | None:
@@ -262,7 +288,7 @@ def _store_somewhere(primary: Path, fallback: Path, name: str, data: bytes) -> P
     return None
 
 
-def _with_dense_outputs(function: ca.Function) -> ca.Function:
+def with_dense_outputs(function: ca.Function) -> ca.Function:
     """Buffers hold only structural nonzeros, so make every output dense (inputs must be)."""
     for i in range(function.n_in()):
         if not function.sparsity_in(i).is_dense():
@@ -291,7 +317,7 @@ class CompiledFunction:
     """
 
     def __init__(self, function: ca.Function, *, compile: bool = True):
-        function = _with_dense_outputs(function)
+        function = with_dense_outputs(function)
         self._bind(function, compile_to_c(function) if compile else function)
 
     @classmethod
@@ -299,7 +325,7 @@ class CompiledFunction:
         cls, functions: list[ca.Function], library_name: str, *, compile: bool = True
     ) -> list[CompiledFunction]:
         """Several functions compiled into one shared library (one compiler run)."""
-        dense = [_with_dense_outputs(function) for function in functions]
+        dense = [with_dense_outputs(function) for function in functions]
         loaded = compile_library(dense, library_name) if compile else dense
         out = []
         for function, implementation in zip(dense, loaded, strict=True):

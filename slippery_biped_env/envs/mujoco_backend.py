@@ -47,7 +47,12 @@ v2's 1 kHz, taken by one ``mj_step(nstep=...)``). The contacts, modes and touchd
 read at each block's start, where the controller samples, and the running totals take each
 block's power at its start over its length (the rectangle rule); continuous control, one step a
 block, is therefore what it always was, and a sampled controller's bookkeeping has the sample
-period's resolution (1 ms in v2, the rate its controller acts at) for twice the speed.
+period's resolution (1 ms in v2, the rate its controller acts at) for twice the speed. Under a
+sample clock all the blocks of a control period run in one compiled call (:mod:`.mujoco_loop`,
+built with the system's C compiler against the MuJoCo library of the ``mujoco`` wheel), which
+computes what :meth:`MujocoBackend._block` computes, operation for operation;
+``compiled_blocks=False`` keeps the Python blocks, the reference implementation it is tested
+against.
 
 Hovering: MuJoCo's convex contact model couples the normal and tangential velocities of a
 sliding contact (its friction cone is imposed on velocities, as in Anitescu's relaxation), so a
@@ -98,6 +103,7 @@ from slippery_biped_env.control.reference import ReferenceTorque
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs.backend import PeriodReport, PhysicsBackend, Snapshot
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
+from slippery_biped_env.envs.mujoco_loop import TOTALS, CompiledBlocks
 from slippery_biped_env.hybrid import FrictionField
 from slippery_biped_env.hybrid.controller import Controller
 from slippery_biped_env.hybrid.sampling import SampleClock
@@ -124,7 +130,7 @@ class SolverSettings:
     contact_distance_m = 1e-3
 
 
-_TOTALS = ("motor_work", "positive_work", "friction_work", "slip_distance")
+_TOTALS = TOTALS
 
 
 class MujocoBackend:
@@ -137,7 +143,12 @@ class MujocoBackend:
         *,
         settings: SolverSettings | None = None,
         sample_clock: SampleClock | None = None,
+        compiled_blocks: bool | None = None,
     ):
+        """``compiled_blocks``: run a sampled controller's blocks in compiled code
+        (:mod:`.mujoco_loop`; the same numbers, several times faster). None (the default) uses
+        it wherever it can be built; False keeps the Python blocks; True asks for it, and is an
+        error without a sample clock or where it cannot be built."""
         self.biped = biped
         self.settings = settings = settings or SolverSettings()
         self.sample_clock = sample_clock
@@ -196,6 +207,7 @@ class MujocoBackend:
         self._reference = ReferenceTorque(biped, controller, controller.default_parameters())
         # the exact impact law, for starts (no controller acts at the impact instant itself)
         self._starter = HybridBackend(biped, controller)
+        self._blocks: CompiledBlocks | None = None
         self._set_field(FrictionField(1.0))
         self._limits = biped.torque_limits
         #: (low, high) torque limits of each stance foot's actuators in its stance order, N m.
@@ -203,6 +215,15 @@ class MujocoBackend:
         self._velocity = np.zeros(6)
         self._force = np.zeros(6)
         self._begin(np.zeros(biped.n), np.zeros(biped.n), biped.leg_names[0])
+        if compiled_blocks and not self._steps_per_sample:
+            raise ValueError("compiled blocks need a sampled controller (a sample clock)")
+        if self._steps_per_sample and compiled_blocks is not False:
+            self._blocks = CompiledBlocks.build(self)
+            if self._blocks is None and compiled_blocks:
+                raise RuntimeError(
+                    "the compiled blocks cannot be built here (no C compiler, no MuJoCo headers"
+                    " in the mujoco package, or SLIPPERY_BIPED_COMPILE=0)"
+                )
 
     # ----------------------------------------------------------------- accessors
 
@@ -258,16 +279,16 @@ class MujocoBackend:
         report = PeriodReport(impact_loss=math.nan)
         before = dict(self._totals)
         steps_left = max(1, round(duration_s * self._substeps_per_s))
-        while steps_left > 0:
-            taken = self._block(held, report, steps_left)
-            if not taken:
-                report.termination = "non_finite"
-                report.termination_detail = (
-                    f"non_finite at t = {self.data.time:.6f} s: MuJoCo's state or acceleration "
-                    "left the finite numbers"
-                )
-                break
-            steps_left -= taken
+        if self._blocks is not None:
+            finished = self._blocks.advance(self, held, steps_left, report)
+        else:
+            finished = self._python_blocks(held, report, steps_left)
+        if not finished:
+            report.termination = "non_finite"
+            report.termination_detail = (
+                f"non_finite at t = {self.data.time:.6f} s: MuJoCo's state or acceleration "
+                "left the finite numbers"
+            )
         for key in _TOTALS:
             setattr(report, key, self._totals[key] - before[key])
         return report
@@ -359,6 +380,8 @@ class MujocoBackend:
         self._field = field
         if not field.patches:
             self.model.geom_friction[self._foot_geoms, 0] = field.mu_at(0.0)
+        if self._blocks is not None:
+            self._blocks.set_ground(field)
 
     def _applied_torque(self) -> np.ndarray:
         """The torques of the last ``mj_step`` in its stance order (N m; zero before the first):
@@ -373,6 +396,16 @@ class MujocoBackend:
         if self._torque_stance is None:
             return np.zeros(len(self._limits))
         return self._reference_motor[self._orders[self._torque_stance]]
+
+    def _python_blocks(self, held: np.ndarray, report: PeriodReport, steps_left: int) -> bool:
+        """:meth:`_block` until ``steps_left`` mj_steps are taken; False at a non-finite state.
+        (The reference implementation of :mod:`.mujoco_loop`.)"""
+        while steps_left > 0:
+            taken = self._block(held, report, steps_left)
+            if not taken:
+                return False
+            steps_left -= taken
+        return True
 
     def _block(self, held: np.ndarray, report: PeriodReport, steps_left: int) -> int:
         """A block of ``mj_step``s with the input held (see the module docstring): one step when
