@@ -7,9 +7,8 @@ slippery gait, friction drawn from [0.1, 1.0] per episode) with a zero residual 
 Walker2d-v5 with random actions. All run in this process, one after the other, on one core;
 episodes restart when they end. The ratio above 1 means the biped simulates faster than Walker2d.
 Targets: ``SlipperyBiped-v2`` on the exact backend at least 3x, on dry ground and at mu = 0.05;
-on MuJoCo at least 0.5x (under v2's sample clock its backend runs each control period's
-blocks in one compiled call, :mod:`slippery_biped_env.envs.mujoco_loop`; v1's continuous
-controller still runs Python at every ``mj_step``).
+on MuJoCo at least 0.5x (its backend runs each control period's blocks in one compiled call,
+:mod:`slippery_biped_env.envs.mujoco_loop`).
 
 A batched row steps ``BATCH`` robots as one Gymnasium ``VectorEnv`` (``gym.make_vec`` with
 ``vectorization_mode="vector_entry_point"``, in this process) and gives their simulated seconds

@@ -47,8 +47,8 @@ v2's 1 kHz, taken by one ``mj_step(nstep=...)``). The contacts, modes and touchd
 read at each block's start, where the controller samples, and the running totals take each
 block's power at its start over its length (the rectangle rule); continuous control, one step a
 block, is therefore what it always was, and a sampled controller's bookkeeping has the sample
-period's resolution (1 ms in v2, the rate its controller acts at) for twice the speed. Under a
-sample clock all the blocks of a control period run in one compiled call (:mod:`.mujoco_loop`,
+period's resolution (1 ms in v2, the rate its controller acts at) for twice the speed. All the
+blocks of a control period run in one compiled call (:mod:`.mujoco_loop`,
 built with the system's C compiler against the MuJoCo library of the ``mujoco`` wheel), which
 computes what :meth:`MujocoBackend._block` computes, operation for operation;
 ``compiled_blocks=False`` keeps the Python blocks, the reference implementation it is tested
@@ -145,10 +145,10 @@ class MujocoBackend:
         sample_clock: SampleClock | None = None,
         compiled_blocks: bool | None = None,
     ):
-        """``compiled_blocks``: run a sampled controller's blocks in compiled code
-        (:mod:`.mujoco_loop`; the same numbers, several times faster). None (the default) uses
-        it wherever it can be built; False keeps the Python blocks; True asks for it, and is an
-        error without a sample clock or where it cannot be built."""
+        """``compiled_blocks``: run the blocks in compiled code (:mod:`.mujoco_loop`; the same
+        numbers, several times faster). None (the default) uses it wherever it can be built;
+        False keeps the Python blocks; True asks for it, and is an error where it cannot be
+        built."""
         self.biped = biped
         self.settings = settings = settings or SolverSettings()
         self.sample_clock = sample_clock
@@ -215,9 +215,7 @@ class MujocoBackend:
         self._velocity = np.zeros(6)
         self._force = np.zeros(6)
         self._begin(np.zeros(biped.n), np.zeros(biped.n), biped.leg_names[0])
-        if compiled_blocks and not self._steps_per_sample:
-            raise ValueError("compiled blocks need a sampled controller (a sample clock)")
-        if self._steps_per_sample and compiled_blocks is not False:
+        if compiled_blocks is not False:
             self._blocks = CompiledBlocks.build(self)
             if self._blocks is None and compiled_blocks:
                 raise RuntimeError(

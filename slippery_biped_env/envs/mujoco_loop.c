@@ -1,4 +1,4 @@
-/* The MuJoCo backend's blocks of a sampled controller, in C: one call per control period.
+/* The MuJoCo backend's blocks, in C: one call per control period.
  *
  * This is MujocoBackend._block (mujoco_backend.py), operation for operation and in the same
  * order, so that both give the same numbers bit for bit: the friction under each foot, mj_step1,
@@ -182,7 +182,8 @@ static int block(mjModel* m, mjData* d, const LoopConfig* c, LoopState* s,
   int stance = s->stance;
   const int* order = c->orders[stance];
   int since = s->since_sample;
-  int sample = since < 0 || since >= c->steps_per_sample ||
+  int continuous = c->steps_per_sample == 0; /* no sample clock: a sample every mj_step */
+  int sample = continuous || since < 0 || since >= c->steps_per_sample ||
                (c->resample_at_impact && stance != stance_before);
   if (sample) {
     double mu = m->geom_friction[3 * c->foot_geoms[stance]];
@@ -195,11 +196,13 @@ static int block(mjModel* m, mjData* d, const LoopConfig* c, LoopState* s,
       double low = c->stance_low[stance][j], high = c->stance_high[stance][j];
       s->reference_motor[order[j]] = clip(torque[j], low, high);
       s->reference_raw[order[j]] = torque[j];
-      d->ctrl[order[j]] = clip(torque[j] + held[order[j]], low, high);
+      /* held in stance order when continuous, per motor when sampled */
+      double input = continuous ? held[j] : held[order[j]];
+      d->ctrl[order[j]] = clip(torque[j] + input, low, high);
     }
     since = 0;
   }
-  int steps = c->steps_per_sample - since;
+  int steps = continuous ? 1 : c->steps_per_sample - since;
   if (steps > steps_left) steps = steps_left;
   s->since_sample = since + steps;
   s->torque_stance = stance;

@@ -1,14 +1,15 @@
-"""The MuJoCo backend's sampled blocks in compiled code: one C call per control period.
+"""The MuJoCo backend's blocks in compiled code: one C call per control period.
 
-Under a sample clock, :class:`~.mujoco_backend.MujocoBackend` runs Python once per sample
-interval (1 ms in v2): the contacts and modes, the reference sample, two ``mj_step``s and the
-running totals. Those two steps cost MuJoCo about 15 us and the Python around them about four
-times that. :class:`CompiledBlocks` runs all the blocks of a period in one C function
-(``mujoco_loop.c``), linked against the MuJoCo library that the ``mujoco`` wheel ships and
-holding the reference controller's CasADi functions generated into the same file. The C is the
-Python block operation for operation, so both give the same numbers bit for bit (the tests
-hold them to it); the Python block stays as the reference implementation, and as the path taken
-with a continuous controller, without a C compiler, or with ``SLIPPERY_BIPED_COMPILE=0``.
+:class:`~.mujoco_backend.MujocoBackend` runs its Python once per block: once per sample
+interval under a sample clock (1 ms in v2), once per ``mj_step`` without one (v0, v1): the
+contacts and modes, the reference sample, the ``mj_step``s and the running totals. Two steps
+cost MuJoCo about 15 us and the Python around them about four times that.
+:class:`CompiledBlocks` runs all the blocks of a period in one C function (``mujoco_loop.c``),
+linked against the MuJoCo library that the ``mujoco`` wheel ships and holding the reference
+controller's CasADi functions generated into the same file. The C is the Python block operation
+for operation, so both give the same numbers bit for bit (the tests hold them to it); the Python
+block stays as the reference implementation, and as the path taken without a C compiler or with
+``SLIPPERY_BIPED_COMPILE=0``.
 
 Python keeps the backend's state between periods (so ``get_state`` and ``set_state`` see no
 difference): each call copies it into the C's ``LoopState``, and back.
@@ -115,7 +116,7 @@ def _source(functions: list[ca.Function], motors: int) -> bytes:
 
 
 class CompiledBlocks:
-    """The compiled :meth:`MujocoBackend._block` loop of one backend (a sampled controller).
+    """The compiled :meth:`MujocoBackend._block` loop of one backend.
 
     It holds the backend's constants (geoms, sites, actuator orders, limits, settings) and its
     ground; the backend's changing state is passed in and out at every :meth:`advance`."""
@@ -190,8 +191,9 @@ class CompiledBlocks:
         )
 
     def advance(self, backend: MujocoBackend, held: np.ndarray, steps: int, report) -> bool:
-        """``steps`` mj_steps in blocks, ``held`` per motor; the report gains the steps and
-        events. False at a non-finite state (the backend's state is then where it stopped)."""
+        """``steps`` mj_steps in blocks, ``held`` per motor under a sample clock (in stance order
+        without one); the report gains the steps and events. False at a non-finite state (the
+        backend's state is then where it stopped)."""
         capacity = 4 * (steps // max(1, backend._steps_per_sample) + 2)
         if capacity > len(self._events):  # at most two contact and two mode edges a block
             self._events = (self._event_type * capacity)()

@@ -23,8 +23,9 @@ def biped() -> BipedDynamics:
     return BipedDynamics.from_robot("amber3m")
 
 
-def backend_pair(biped, field: FrictionField, controller: str = "pd"):
-    """A compiled and a Python backend on ``field``, started at the gait's touchdown."""
+def backend_pair(biped, field: FrictionField, controller: str = "pd", rate_hz: float | None = 1e3):
+    """A compiled and a Python backend on ``field``, started at the gait's touchdown; the
+    reference sampled at ``rate_hz`` (None: continuous, at every mj_step)."""
     gait = load_gait("slippery-0.30")
     made = []
     for compiled in (True, False):
@@ -32,7 +33,7 @@ def backend_pair(biped, field: FrictionField, controller: str = "pd"):
             "mujoco",
             biped,
             gait.reference_controller(controller),
-            sample_clock=SampleClock.from_rate(1000.0),
+            sample_clock=None if rate_hz is None else SampleClock.from_rate(rate_hz),
             compiled_blocks=compiled,
         )
         backend.set_ground(field)
@@ -81,12 +82,26 @@ def test_the_compiled_blocks_are_built_here(biped):
 
 
 @pytest.mark.parametrize(
-    ("mu", "scale", "controller"),
-    [(1.0, 0.0, "pd"), (1.0, 3.0, "pd"), (0.05, 0.0, "pd"), (0.2, 2.0, "io")],
-    ids=["dry", "dry-random-residual", "ice", "io-random-residual"],
+    ("mu", "scale", "controller", "rate_hz"),
+    [
+        (1.0, 0.0, "pd", 1e3),
+        (1.0, 3.0, "pd", 1e3),
+        (0.05, 0.0, "pd", 1e3),
+        (0.2, 2.0, "io", 1e3),
+        (1.0, 3.0, "pd", None),
+        (0.1, 2.0, "io", None),
+    ],
+    ids=[
+        "dry",
+        "dry-random-residual",
+        "ice",
+        "io-random-residual",
+        "continuous-random-residual",
+        "continuous-io",
+    ],
 )
-def test_same_periods_as_the_python_blocks(biped, mu, scale, controller):
-    compiled, python = backend_pair(biped, FrictionField(mu), controller)
+def test_same_periods_as_the_python_blocks(biped, mu, scale, controller, rate_hz):
+    compiled, python = backend_pair(biped, FrictionField(mu), controller, rate_hz)
     counts = assert_same_episode(compiled, python, periods=200, seed=3, scale=scale)
     assert counts["events"] > 0
     if mu == 1.0 and scale == 0.0:
@@ -118,7 +133,10 @@ def test_a_saved_state_continues_the_compiled_episode(biped):
     assert same(periods(compiled), reports)
 
 
-def test_compiled_blocks_need_a_sample_clock(biped):
+def test_compiled_blocks_asked_for_where_none_can_be_built_are_an_error(biped, monkeypatch):
+    monkeypatch.setenv("SLIPPERY_BIPED_COMPILE", "0")
     gait = load_gait("slippery-0.30")
-    with pytest.raises(ValueError, match="compiled blocks need a sampled controller"):
+    with pytest.raises(RuntimeError, match="the compiled blocks cannot be built here"):
         make_backend("mujoco", biped, gait.reference_controller("pd"), compiled_blocks=True)
+    backend = make_backend("mujoco", biped, gait.reference_controller("pd"))
+    assert backend._blocks is None  # (the default falls back to the Python blocks)
