@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import tempfile
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -40,6 +41,7 @@ MODES = ("stick", "slip", "flight")
 TOTALS = ("motor_work", "positive_work", "friction_work", "slip_distance")
 _SOURCE = Path(__file__).with_name("mujoco_loop.c")
 _MUJOCO = Path(mujoco.__file__).resolve().parent
+_missing_warned: list[bool] = []  # (one warning per process)
 
 
 def _structures(motors: int) -> tuple[Any, Any, Any]:
@@ -162,6 +164,14 @@ class CompiledBlocks:
         no MuJoCo headers in the wheel, compilation switched off)."""
         include, libraries = _MUJOCO / "include", sorted(_MUJOCO.glob("libmujoco.so*"))
         if not (include / "mujoco" / "mujoco.h").is_file() or not libraries:
+            if not _missing_warned:
+                _missing_warned.append(True)
+                warnings.warn(
+                    f"the mujoco package at {_MUJOCO} ships no headers or no libmujoco: the "
+                    "MuJoCo backend's blocks run in Python (slower)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
             return None
         functions = [
             with_dense_outputs(backend._reference.expressions[leg])

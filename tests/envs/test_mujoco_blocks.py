@@ -140,3 +140,14 @@ def test_compiled_blocks_asked_for_where_none_can_be_built_are_an_error(biped, m
         make_backend("mujoco", biped, gait.reference_controller("pd"), compiled_blocks=True)
     backend = make_backend("mujoco", biped, gait.reference_controller("pd"))
     assert backend._blocks is None  # (the default falls back to the Python blocks)
+
+
+def test_a_mujoco_package_without_headers_warns_and_falls_back(biped, monkeypatch, tmp_path):
+    from slippery_biped_env.envs import mujoco_loop
+
+    monkeypatch.setattr(mujoco_loop, "_MUJOCO", tmp_path)  # no include/, no libmujoco
+    monkeypatch.setattr(mujoco_loop, "_missing_warned", [])
+    gait = load_gait("slippery-0.30")
+    with pytest.warns(RuntimeWarning, match="ships no headers or no libmujoco"):
+        backend = make_backend("mujoco", biped, gait.reference_controller("pd"))
+    assert backend._blocks is None
