@@ -82,8 +82,13 @@ def test_every_data_file_of_the_packages_is_in_the_wheel(wheel):
     }
     assert any(name.endswith(".json") for name in data)  # the gait library is among them
     with zipfile.ZipFile(wheel) as archive:
-        missing = data - set(archive.namelist())
+        names = set(archive.namelist())
+    missing = data - names
     assert not missing, f"not package data: {sorted(missing)}"
+    # The layout's agents/ (a README, no package) ships as documentation beside the package.
+    assert any(
+        name.endswith(".data/data/share/doc/slippery_biped_env/agents/README.md") for name in names
+    )
 
 
 def test_the_default_env_makes_and_steps_from_an_installed_wheel(wheel, tmp_path):
@@ -123,7 +128,8 @@ def test_the_wheel_installs_one_top_level_name(wheel):
     """``agents`` and ``evaluation`` are taken on the package index: neither is installed."""
     with zipfile.ZipFile(wheel) as archive:
         tops = {name.split("/")[0] for name in archive.namelist()}
-    assert {top for top in tops if not top.endswith(".dist-info")} == {PACKAGE}
+    # (``.dist-info`` and ``.data`` hold the metadata and the documentation: nothing imports)
+    assert {top for top in tops if not top.endswith((".dist-info", ".data"))} == {PACKAGE}
 
 
 def test_the_checkouts_agents_folder_holds_no_package_and_points_at_every_shipped_agent():
