@@ -51,6 +51,7 @@ __all__ = [
     "compile_source",
     "compile_to_c",
     "fallback_cache_directory",
+    "generate_c",
     "with_dense_outputs",
 ]
 
@@ -186,16 +187,12 @@ def compile_library(functions: list[ca.Function], library_name: str) -> list[ca.
     Falls back to the functions themselves, with a warning, when no C compiler is available, the
     compiler fails, no cache directory can be written, or ``SLIPPERY_BIPED_COMPILE=0`` is set.
     """
-    if os.environ.get("SLIPPERY_BIPED_COMPILE", "1") == "0":
-        return functions
-    compiler = _compiler()
+    compiler = _usable_compiler("CasADi functions run in its virtual machine")
     if compiler is None:
-        _warn_once(
-            "compiler", "no C compiler found: CasADi functions run in its virtual machine (slower)"
-        )
         return functions
     try:
-        library = _library(functions, library_name, compiler)
+        source = generate_c(functions, library_name)
+        library = _source_library(source, library_name, compiler, ())
     except OSError as error:  # no scratch space for the generated C
         _warn_once("scratch", f"cannot generate C ({error}): using CasADi's VM (slower)")
         return functions
@@ -204,15 +201,15 @@ def compile_library(functions: list[ca.Function], library_name: str) -> list[ca.
     return [ca.external(function.name(), str(library)) for function in functions]
 
 
-def _library(functions: list[ca.Function], library_name: str, compiler: str) -> Path | None:
-    """The intact cached library of ``functions``, built and stored if needed (None: no library)."""
+def generate_c(functions: list[ca.Function], library_name: str) -> bytes:
+    """CasADi's C source of ``functions``, in one file (no header, no main)."""
     with tempfile.TemporaryDirectory() as scratch:
         source_path = Path(scratch) / f"{library_name}.c"
         generator = ca.CodeGenerator(source_path.name, {"with_header": False})
         for function in functions:
             generator.add(function)
         generator.generate(scratch + os.sep)
-        return _source_library(source_path.read_bytes(), library_name, compiler, ())
+        return source_path.read_bytes()
 
 
 def compile_source(source: bytes, library_name: str, link: tuple[str, ...] = ()) -> Path | None:
@@ -220,17 +217,26 @@ def compile_source(source: bytes, library_name: str, link: tuple[str, ...] = ())
     flags of :func:`compile_library` and ``link``, cached the same way; None (with one warning)
     where there is no compiler, the build fails or no cache can be written, or compilation is
     switched off (``SLIPPERY_BIPED_COMPILE=0``)."""
-    if os.environ.get("SLIPPERY_BIPED_COMPILE", "1") == "0":
-        return None
-    compiler = _compiler()
+    compiler = _usable_compiler(f"{library_name} runs uncompiled")
     if compiler is None:
-        _warn_once("compiler", f"no C compiler found: {library_name} runs in Python (slower)")
         return None
     try:
         return _source_library(source, library_name, compiler, link)
     except OSError as error:  # no scratch space for the source
         _warn_once("scratch", f"cannot write {library_name}'s C source ({error})")
         return None
+
+
+def _usable_compiler(fallback: str) -> str | None:
+    """The C compiler to build with; None where compilation is switched off
+    (``SLIPPERY_BIPED_COMPILE=0``) or there is no compiler (then one warning names the
+    ``fallback``)."""
+    if os.environ.get("SLIPPERY_BIPED_COMPILE", "1") == "0":
+        return None
+    compiler = _compiler()
+    if compiler is None:
+        _warn_once("compiler", f"no C compiler found: {fallback} (slower)")
+    return compiler
 
 
 def _source_library(
@@ -248,7 +254,9 @@ def _source_library(
         (Path(scratch) / f"{library_name}.c").write_bytes(source)
         data = _build(library_name, compiler, Path(scratch), link)
     if isinstance(data, str):
-        _warn_once(f"build:{library_name}", f"compiling {library_name} failed: {data}")
+        _warn_once(
+            f"build:{library_name}", f"compiling {library_name} failed, it runs uncompiled: {data}"
+        )
         return None
     return _store_somewhere(primary, fallback, name, data)
 

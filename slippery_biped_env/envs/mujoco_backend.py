@@ -130,9 +130,6 @@ class SolverSettings:
     contact_distance_m = 1e-3
 
 
-_TOTALS = TOTALS
-
-
 class MujocoBackend:
     """MuJoCo's soft contact as a :class:`~slippery_biped_env.envs.backend.PhysicsBackend`."""
 
@@ -287,7 +284,7 @@ class MujocoBackend:
                 f"non_finite at t = {self.data.time:.6f} s: MuJoCo's state or acceleration "
                 "left the finite numbers"
             )
-        for key in _TOTALS:
+        for key in TOTALS:
             setattr(report, key, self._totals[key] - before[key])
         return report
 
@@ -369,7 +366,7 @@ class MujocoBackend:
         self._reference_motor = np.zeros(len(self._limits))  # the last sample, per motor
         self._reference_raw = np.zeros(len(self._limits))  # ... before saturation
         self._since_sample = None  # mj_steps since the last sample (None: at the start)
-        self._totals = dict.fromkeys(_TOTALS, 0.0)
+        self._totals = dict.fromkeys(TOTALS, 0.0)
         self._read_contacts(report=None)
 
     def _set_field(self, field: FrictionField) -> None:

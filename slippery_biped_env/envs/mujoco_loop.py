@@ -18,7 +18,6 @@ difference): each call copies it into the C's ``LoopState``, and back.
 from __future__ import annotations
 
 import ctypes
-import tempfile
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,7 +26,7 @@ import casadi as ca
 import mujoco
 import numpy as np
 
-from slippery_biped_env.dynamics.compiled import compile_source, with_dense_outputs
+from slippery_biped_env.dynamics.compiled import compile_source, generate_c, with_dense_outputs
 
 if TYPE_CHECKING:
     from slippery_biped_env.envs.mujoco_backend import MujocoBackend
@@ -98,12 +97,7 @@ def _structures(motors: int) -> tuple[Any, Any, Any]:
 
 def _source(functions: list[ca.Function], motors: int) -> bytes:
     """CasADi's C of the two stance legs' reference torques, then the loop, one file."""
-    with tempfile.TemporaryDirectory() as scratch:
-        generator = ca.CodeGenerator("reference.c", {"with_header": False})
-        for function in functions:
-            generator.add(function)
-        generator.generate(scratch + "/")
-        generated = (Path(scratch) / "reference.c").read_text()
+    generated = generate_c(functions, "reference").decode()
     macros = {
         "NU": motors,
         "REFERENCE_0": functions[0].name(),
