@@ -119,17 +119,23 @@ class CompiledBlocks:
 
     def __init__(self, library: Path, backend: MujocoBackend):
         motors = len(backend._limits)
-        self._library, self._motors = library, motors
-        self._load()
-        config = self._config
-        settings, model = backend.settings, backend.model
+        state_type, config_type, self._event_type = _structures(motors)
+        self._function = ctypes.CDLL(str(library)).advance_blocks
+        self._function.restype = ctypes.c_int
+        self._state = state_type()
+        self._config = config = config_type()
+        self._events = (self._event_type * 64)()
+        self._held = np.zeros(motors)
+        settings = backend.settings
         config.floor = backend._floor
         config.foot_geoms[:] = [int(g) for g in backend._foot_geoms]
         config.foot_sites[:] = [int(s) for s in backend._foot_sites]
         config.steps_per_sample = backend._steps_per_sample
         clock = backend.sample_clock
         config.resample_at_impact = int(bool(clock is not None and clock.resample_at_impact))
-        dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
+        dofs = np.arange(backend.model.nv)[
+            backend._actuated_dofs
+        ]  # (the backend's: a slice or not)
         config.actuated_dofs[:] = [int(d) for d in dofs]
         for stance, order in enumerate(backend._orders):
             config.orders[stance][:] = [int(i) for i in order]
@@ -141,16 +147,6 @@ class CompiledBlocks:
         config.min_swing_s = settings.min_swing_s
         config.timestep_s = settings.timestep_s
         self.set_ground(backend._field)
-
-    def _load(self) -> None:
-        """The library's entry point and the structures it reads and writes."""
-        self._state_type, config_type, self._event_type = _structures(self._motors)
-        self._function = ctypes.CDLL(str(self._library)).advance_blocks
-        self._function.restype = ctypes.c_int
-        self._state = self._state_type()
-        self._config = config_type()
-        self._events = (self._event_type * 64)()
-        self._held = np.zeros(self._motors)
 
     @classmethod
     def build(cls, backend: MujocoBackend) -> CompiledBlocks | None:
