@@ -23,6 +23,7 @@ from slippery_biped_env.control import (
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.envs import DEFAULT_CONTROL_PERIOD_S, arguments
 from slippery_biped_env.envs.backend import BACKENDS, PhysicsBackend, make_backend
+from slippery_biped_env.envs.info import StepInfo
 from slippery_biped_env.envs.physics import WalkerPhysics
 from slippery_biped_env.envs.rendering import BipedRenderer, require_display
 from slippery_biped_env.envs.task import REWARD_KEYS, RewardWeights, SpeedWindow, WalkingTask
@@ -810,32 +811,38 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         totals = snapshot.totals
         distance = float(features.hip[0]) - self._start_x
         mcot = mcot_plus(totals["positive_work"], self._mass_kg, self._gravity, distance)
-        return {
-            "x_position": float(features.hip[0]),
-            "x_velocity": float(features.hip_velocity[0]),
-            "domain": snapshot.domain,
-            "stance_leg": snapshot.stance_leg,
-            "mu": snapshot.mu,
-            "events": events,
-            "contact_force": np.zeros(2) if flying else snapshot.contact_forces[0],
-            "contact_forces": snapshot.contact_forces,
-            "foot_modes": snapshot.foot_modes,
-            "torque": snapshot.torque,
-            "reference_torque": snapshot.reference_torque
-            if self.action_mode == "residual"
-            else np.zeros(4),
-            "motor_work": 0.0 if result is None else result.motor_work,
-            "positive_work": 0.0 if result is None else result.positive_work,
-            "friction_work": 0.0 if result is None else result.friction_work,
-            "impact_loss": 0.0 if result is None else result.impact_loss,
-            "energy": features.energy,
-            "slip_distance": totals["slip_distance"],
-            "steps_walked": self._steps_walked,
-            "mcot_plus": mcot,
-            "termination_reason": reason,
-            **({} if self._estimator is None else {"friction_estimate": self._estimator.estimate}),
-            **({} if self.adaptive is None else {"gait": self.gait.name}),
-        }
+        return StepInfo(
+            {
+                "x_position": float(features.hip[0]),
+                "x_velocity": float(features.hip_velocity[0]),
+                "domain": snapshot.domain,
+                "stance_leg": snapshot.stance_leg,
+                "mu": snapshot.mu,
+                "events": events,
+                "contact_force": np.zeros(2) if flying else snapshot.contact_forces[0],
+                "contact_forces": snapshot.contact_forces,
+                "foot_modes": snapshot.foot_modes,
+                "torque": snapshot.torque,
+                "reference_torque": snapshot.reference_torque
+                if self.action_mode == "residual"
+                else np.zeros(4),
+                "motor_work": 0.0 if result is None else result.motor_work,
+                "positive_work": 0.0 if result is None else result.positive_work,
+                "friction_work": 0.0 if result is None else result.friction_work,
+                "impact_loss": 0.0 if result is None else result.impact_loss,
+                "energy": features.energy,
+                "slip_distance": totals["slip_distance"],
+                "steps_walked": self._steps_walked,
+                "mcot_plus": mcot,
+                "termination_reason": reason,
+                **(
+                    {}
+                    if self._estimator is None
+                    else {"friction_estimate": self._estimator.estimate}
+                ),
+                **({} if self.adaptive is None else {"gait": self.gait.name}),
+            }
+        )
 
 
 def _check_sample_reading(estimates: bool, physics: str, reference_rate: float | None) -> None:
