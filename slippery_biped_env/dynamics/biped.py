@@ -57,6 +57,9 @@ class BipedDynamics:
         self.labellings: dict[str, StanceLabelling] = stance_labellings(self.tree)
         self.leg_names: tuple[str, str] = leg_names
         self._compile = compile
+        #: The last state evaluated (its bytes) and its terms: the event path evaluates the
+        #: same state several times in a row (a mode decision, its projection, its record).
+        self._last: tuple[bytes, DynamicsTerms] | None = None
 
     @classmethod
     def from_robot(cls, robot: str | Path = "amber3m", **kwargs: object) -> BipedDynamics:
@@ -90,13 +93,22 @@ class BipedDynamics:
         return "".join(c if c.isalnum() else "_" for c in name)
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray) -> DynamicsTerms:
-        """D, H, foot kinematics, centre of mass and energies at (q, qd)."""
+        """D, H, foot kinematics, centre of mass and energies at (q, qd).
+
+        The arrays are read-only: the terms of the last state are kept and handed out again
+        for the same state, bit for bit, without another evaluation."""
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        key = q.tobytes() + qd.tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
         values = self._numeric(q, qd)
+        for value in values:
+            value.flags.writeable = False
         feet = {
             leg: FootTerms(*values[2 + 4 * i : 6 + 4 * i]) for i, leg in enumerate(self.leg_names)
         }
         com, kinetic, potential = values[-3:]
-        return DynamicsTerms(
+        terms = DynamicsTerms(
             mass_matrix=values[0],
             bias=values[1],
             feet=feet,
@@ -104,3 +116,5 @@ class BipedDynamics:
             kinetic_energy=float(kinetic[0]),
             potential_energy=float(potential[0]),
         )
+        self._last = (key, terms)
+        return terms

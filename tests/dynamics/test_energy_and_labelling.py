@@ -121,3 +121,20 @@ def test_compiled_function_rejects_wrong_shapes(amber):
         amber.evaluate(np.zeros(6), np.zeros(7))
     with pytest.raises(TypeError, match="takes 2 inputs"):
         amber._numeric(np.zeros(7))
+
+
+def test_evaluate_keeps_the_last_state_read_only(biped):
+    """The terms of the last state are handed out again for the same state (the event path asks
+    several times in a row), unchanged and read-only, and a new state is evaluated afresh."""
+    rng = np.random.default_rng(3)
+    q, qd = rng.uniform(-1.0, 1.0, biped.n), rng.normal(0.0, 1.0, biped.n)
+    first = biped.evaluate(q, qd)
+    assert biped.evaluate(q.copy(), qd.copy()) is first
+    with pytest.raises(ValueError, match="read-only"):
+        first.mass_matrix[0, 0] = 0.0
+    other_qd = qd + 0.1
+    second = biped.evaluate(q, other_qd)
+    assert second is not first
+    fresh = BipedDynamics(biped.mjmodel).evaluate(q, other_qd)
+    np.testing.assert_array_equal(second.mass_matrix, fresh.mass_matrix)
+    assert second.kinetic_energy == fresh.kinetic_energy != first.kinetic_energy
