@@ -66,6 +66,38 @@ def add_info(
     return vector_infos
 
 
+def _same_flat_keys(infos: list[dict[str, Any]]) -> bool:
+    """Whether every env's info has the same keys, none of them a nested dict or
+    ``final_obs`` (a step in which no env ended)."""
+    keys = infos[0].keys()
+    return (
+        "final_obs" not in keys
+        and all(info.keys() == keys for info in infos)
+        and not any(isinstance(value, dict) for value in infos[0].values())
+    )
+
+
+def _merged_by_key(infos: list[dict[str, Any]]) -> dict[str, Any]:
+    """:func:`add_info` over ``infos`` that pass :func:`_same_flat_keys`, a column at a time:
+    the same arrays (typed by the first env's value, as Gymnasium's), every mask all true."""
+    num_envs = len(infos)
+    merged: dict[str, Any] = {}
+    for key, first in infos[0].items():
+        column = [info[key] for info in infos]
+        if type(first) in (int, float, bool) or issubclass(type(first), np.number):
+            array = np.zeros(num_envs, dtype=type(first))
+            array[:] = column
+        elif isinstance(first, np.ndarray):
+            array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
+            array[:] = column
+        else:  # (one by one: a slice would take tuples and lists for rows)
+            array = np.full(num_envs, fill_value=None, dtype=object)
+            for i, value in enumerate(column):
+                array[i] = value
+        merged[key], merged[f"_{key}"] = array, np.ones(num_envs, dtype=np.bool_)
+    return merged
+
+
 class SlipperyBipedVectorEnv(VectorEnv):
     """``num_envs`` SlipperyBiped robots (see the module docstring).
 
@@ -174,6 +206,8 @@ class SlipperyBipedVectorEnv(VectorEnv):
 
     def _merged(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
         """Gymnasium's vector infos: a dict of arrays with ``_key`` masks."""
+        if _same_flat_keys(infos):
+            return _merged_by_key(infos)
         merged: dict[str, Any] = {}
         for i, info in enumerate(infos):
             merged = add_info(merged, info, i, self.num_envs)

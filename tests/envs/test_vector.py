@@ -9,7 +9,7 @@ from gymnasium.vector import AutoresetMode
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
 from slippery_biped_env.envs import LATEST_ENV_ID
-from slippery_biped_env.envs.vector import SlipperyBipedVectorEnv
+from slippery_biped_env.envs.vector import SlipperyBipedVectorEnv, _same_flat_keys
 
 #: The sticky gait on mu drawn from [0.01, 0.3]: from seeds 5-8, the fourth robot draws 0.105
 #: and falls (joint_limit) within 0.25 s, again and again; the other three walk on.
@@ -128,4 +128,20 @@ def test_the_merged_infos_are_gymnasium_s_own_through_an_autoreset():
     for i, info in enumerate(infos):
         theirs = gym.vector.VectorEnv._add_info(envs, theirs, info, i)
     _same_infos(envs._merged(infos), theirs)
+    envs.close()
+
+
+def test_the_merged_infos_of_a_step_without_endings_are_gymnasium_s_own():
+    """A step in which no robot ended is merged a key at a time (``_merged_by_key``); it gives
+    what Gymnasium's ``_add_info`` gives, keys, masks, dtypes and values."""
+    envs = SlipperyBipedVectorEnv(N, max_episode_steps=1000, **KWARGS)
+    envs.reset(seed=SEED)
+    *_, infos = envs.step_envs(_actions(0))
+    assert _same_flat_keys(infos)
+    theirs: dict = {}
+    for i, info in enumerate(infos):
+        theirs = gym.vector.VectorEnv._add_info(envs, theirs, info, i)
+    ours = envs._merged(infos)
+    assert list(ours) == list(theirs)
+    _same_infos(ours, theirs)
     envs.close()
