@@ -11,6 +11,7 @@ permutation between the two for one choice of stance leg; after an impact the le
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -55,10 +56,13 @@ class StanceLabelling:
 
     def torques_to_mujoco(self, torque_stance: np.ndarray) -> np.ndarray:
         """Actuator torques in stance order (sk, sh, nsh, nsk) to MuJoCo's actuator order."""
-        torque_stance = np.asarray(torque_stance)
-        out = np.empty_like(torque_stance)
-        out[..., self.actuator_order] = torque_stance
-        return out
+        return np.asarray(torque_stance)[..., self._actuator_inverse]
+
+    @cached_property
+    def _actuator_inverse(self) -> np.ndarray:
+        """The stance-order index of each MuJoCo actuator (``actuator_order``'s inverse): one
+        gather instead of a scatter into a new array, at every control period."""
+        return np.argsort(self.actuator_order)
 
     def permutation_matrix(self) -> np.ndarray:
         """P with ``q_stance = P q_mujoco`` (so ``D_stance = P D P^T``)."""

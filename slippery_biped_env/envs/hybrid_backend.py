@@ -122,6 +122,8 @@ class HybridBackend:
         return {leg: mode.kind != "flight" for leg, mode in zip(order, modes, strict=True)}
 
     def _report(self, events: list[Event]) -> PeriodReport:
+        if not events:  # (most periods: nothing to count or record)
+            return PeriodReport()
         impacts = []
         for event in events:
             if event.is_impact and event.modes_after is not None:
@@ -136,13 +138,14 @@ class HybridBackend:
     def snapshot(self) -> Snapshot:
         sim = self.simulator
         observation = sim.observe()
+        stance_mode, other_mode = sim.foot_modes
         return Snapshot(
             q=sim.q,
             qd=sim.qd,
             qdd=observation.qdd,
             stance_leg=sim.stance_leg,
             domain=sim.domain.kind,
-            foot_modes=tuple(mode.kind for mode in sim.foot_modes),  # type: ignore[arg-type]
+            foot_modes=(stance_mode.kind, other_mode.kind),
             mu=sim.mu,
             contact_forces=observation.contact_forces,
             torque=observation.torque,

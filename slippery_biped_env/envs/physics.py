@@ -10,8 +10,7 @@ numpy does on arrays this small.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 import mujoco
@@ -24,9 +23,9 @@ from slippery_biped_env.envs.backend import PhysicsBackend
 __all__ = ["Features", "WalkerPhysics"]
 
 
-@dataclass(frozen=True)
-class Features:
-    """Kinematic features of the current state (m, m/s, rad)."""
+class Features(NamedTuple):
+    """Kinematic features of the current state (m, m/s, rad). A named tuple: built once per env
+    step, in a third of a frozen dataclass's time."""
 
     hip: tuple[float, float]  # (x, z)
     hip_velocity: tuple[float, float]  # (xd, zd)
@@ -103,12 +102,13 @@ class WalkerPhysics:
             )
         compiled = CompiledFunction.bundle(functions, f"{biped.mjmodel_name}_features")
         self._features = dict(zip(biped.leg_names, compiled, strict=True))
-        #: (field, start, stop) of each feature in the flat output.
-        self._slices = []
+        #: Per feature field, in order: its index in the flat output (a float field), or the
+        #: slice of its entries (a tuple field).
+        self._places: list[int | slice] = []
         start = 0
-        for name, size in _LAYOUT:
+        for _, size in _LAYOUT:
             stop = start + (biped.n if size is None else size)
-            self._slices.append((name, start, stop))
+            self._places.append(start if size == 1 else slice(start, stop))
             start = stop
 
     @property
@@ -128,8 +128,8 @@ class WalkerPhysics:
         function = self._features[backend.stance_leg]
         (flat,) = function.evaluate_at(backend.q, backend.qd)
         values = flat.tolist()
-        fields: dict[str, Any] = {
-            name: values[start] if stop - start == 1 else tuple(values[start:stop])
-            for name, start, stop in self._slices
-        }
-        return Features(**fields)
+        fields: list[Any] = [
+            values[place] if place.__class__ is int else tuple(values[place])
+            for place in self._places
+        ]
+        return Features(*fields)

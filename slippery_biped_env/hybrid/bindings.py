@@ -32,6 +32,20 @@ def reference_mode(stance_mode: FootMode) -> tuple[str, float]:
     return _REFERENCE_MODES[stance_mode]
 
 
+#: Each domain's slip direction, and in double support each pair of modes' inputs: which feet
+#: touch, which stick, their slip directions and the boundaries of a foot that has none yet
+#: (looked up at every load, the event path's most frequent call).
+_SLIP_DIRECTIONS = {domain: domain.slip_direction for domain in Domain}
+_DOUBLE_INPUTS = {
+    (first, second): (
+        np.array([first is not FootMode.FLIGHT, second is not FootMode.FLIGHT], dtype=float),
+        np.array([first is FootMode.STICK, second is FootMode.STICK], dtype=float),
+        np.array([first.slip_direction, second.slip_direction], dtype=float),
+        np.array([first.slip_direction * FAR, second.slip_direction * FAR], dtype=float),
+    )
+    for first in FootMode
+    for second in FootMode
+}
 #: :func:`reference_mode` of every mode (asked at every sample chain).
 _REFERENCE_MODES = {mode: (mode.kind, float(mode.slip_direction or 1)) for mode in FootMode}
 
@@ -135,20 +149,22 @@ class CompiledBindings:
         arg = function.arg
         arg.x[:] = state
         arg.v[:] = motion.held if held is None else held
-        arg.p[:] = self._integrated_parameters
+        if self._integrated_parameters.size:
+            arg.p[:] = self._integrated_parameters
         if domain is Domain.DOUBLE:
             modes = contacts.modes if modes is None else modes
+            contact, stick, sigmas, far = _DOUBLE_INPUTS[modes]
             arg.mu[:] = contacts.mu
-            arg.contact[:] = [mode is not FootMode.FLIGHT for mode in modes]
-            arg.stick[:] = [mode is FootMode.STICK for mode in modes]
-            arg.sigma[:] = [mode.slip_direction for mode in modes]
-            current = modes == contacts.modes and motion.domain is Domain.DOUBLE
-            arg.x_b[:] = contacts.boundaries if current else [m.slip_direction * FAR for m in modes]
+            arg.contact[:] = contact
+            arg.stick[:] = stick
+            arg.sigma[:] = sigmas
+            current = motion.domain is Domain.DOUBLE and modes == contacts.modes
+            arg.x_b[:] = contacts.boundaries if current else far
         else:
+            sigma = _SLIP_DIRECTIONS[domain]
             arg.mu[0] = contacts.mu[0] if mu is None else mu
-            arg.sigma[0] = domain.slip_direction
-            current = domain is motion.domain
-            arg.x_b[0] = contacts.boundaries[0] if current else domain.slip_direction * FAR
+            arg.sigma[0] = sigma
+            arg.x_b[0] = contacts.boundaries[0] if domain is motion.domain else sigma * FAR
         if h:
             arg.h[0] = h
             arg.tol[0] = self.tolerance
@@ -194,14 +210,12 @@ class CompiledBindings:
         """The :class:`Observation` in the outputs named as ``observe``'s (copies)."""
         res = observe.res
         return Observation(
-            torque=res.torque.copy(),
-            reference_torque=(
-                res.reference_torque.copy() if reference_torque is None else reference_torque
-            ),
-            contact_forces=res.contact_forces.reshape(2, 2).copy(),
-            guards=res.guards.copy(),
-            qdd=res.qdd.copy(),
-            feet_acceleration=res.feet_acceleration.reshape(2, 2).copy(),
+            res.torque.copy(),
+            res.reference_torque.copy() if reference_torque is None else reference_torque,
+            res.contact_forces.reshape(2, 2).copy(),
+            res.guards.copy(),
+            res.qdd.copy(),
+            res.feet_acceleration.reshape(2, 2).copy(),
         )
 
     def reference_torque(self, motion: Motion, stance_mode: FootMode) -> np.ndarray:

@@ -18,6 +18,12 @@ __all__ = ["FAR", "FootContacts"]
 
 FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
 _AIRBORNE: FootModes = (FootMode.FLIGHT, FootMode.FLIGHT)
+#: What each foot does in each domain but double support (read at every control period).
+_SINGLE_SUPPORT_MODES: dict[Domain, FootModes] = {
+    domain: _AIRBORNE if domain is Domain.FLIGHT else (domain.stance_mode, FootMode.FLIGHT)
+    for domain in Domain
+    if domain is not Domain.DOUBLE
+}
 
 
 class FootContacts:
@@ -44,9 +50,7 @@ class FootContacts:
         ground)."""
         if domain is Domain.DOUBLE:
             return self.modes
-        if domain is Domain.FLIGHT:
-            return _AIRBORNE
-        return (domain.stance_mode, FootMode.FLIGHT)
+        return _SINGLE_SUPPORT_MODES[domain]
 
     def swap(self) -> None:
         """The other foot becomes the stance foot (the legs are relabelled)."""

@@ -52,7 +52,7 @@ left to the Python loop.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -104,9 +104,9 @@ _CHAIN_OUTPUTS = (
 )
 
 
-@dataclass(frozen=True)
-class ChainRun:
-    """What a kept prefix of a chain leaves; the simulator takes these values over.
+class ChainRun(NamedTuple):
+    """What a kept prefix of a chain leaves; the simulator takes these values over (a named
+    tuple: one is made per control period).
 
     ``intervals`` kept (at least one); ``state``, ``time``, the ``guards`` at that state under
     the input held there, and the stepper's ``step_length`` after them; the reference torque of
@@ -218,6 +218,8 @@ class SampleChains:
         intervals = int(res.intervals[0])
         if intervals == 0:
             return None
+        fastest = float(res.slide_speed[0])
+        slid = fastest > 0.0  # (else the slide's sample is not meaningful: not copied)
         return ChainRun(
             intervals=intervals,
             state=res.x_after.copy(),
@@ -227,10 +229,10 @@ class SampleChains:
             reference=res.reference_after.copy(),
             next_sample_s=float(res.next_sample_after[0]),
             observed=chain,
-            slide_speed=float(res.slide_speed[0]),
+            slide_speed=fastest,
             slide_time=float(res.slide_time[0]),
-            slide_state=res.slide_x.copy(),
-            slide_held=res.slide_held.copy(),
+            slide_state=res.slide_x.copy() if slid else None,
+            slide_held=res.slide_held.copy() if slid else None,
         )
 
 
