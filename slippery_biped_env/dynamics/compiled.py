@@ -36,6 +36,7 @@ import subprocess
 import tempfile
 import threading
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -366,7 +367,7 @@ class CompiledFunction:
         """Evaluate on the current contents of ``inputs``, writing into ``outputs``."""
         self._evaluate()
 
-    def evaluate_at(self, *args: np.ndarray | float) -> list[np.ndarray]:
+    def evaluate_at(self, *args: np.ndarray | float | Sequence[float]) -> list[np.ndarray]:
         """Evaluate at ``args`` and return the bound output arrays themselves (no copies: the
         next evaluation overwrites them). The inputs are not checked, as in a hot loop whose
         arrays have the inputs' sizes by construction; :meth:`__call__` checks them."""

@@ -6,10 +6,16 @@ One compiled function per stance leg evaluates all those kinematic features at o
 vector, so an env step costs one call for them beyond the simulator's own; they are handed on as
 plain floats, because the task reads a handful of numbers from them, which Python does faster than
 numpy does on arrays this small.
+
+The task's own per-step values (its observation and fall tests) are expressions of the same
+features, and the same call evaluates them (:meth:`WalkerPhysics.evaluate`): the task gives them
+as ``task_outputs``, a function of the features as CasADi expressions, and reads the numbers back
+from one preallocated array.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import casadi as ca
@@ -50,11 +56,25 @@ _LAYOUT = (
 )
 
 
+#: What a task evaluates with the features (:class:`WalkerPhysics`'s ``task_outputs``): from the
+#: physics, the stance leg, the features as CasADi expressions and the gait's (p0, p1) as symbols,
+#: a list of scalar expressions.
+TaskOutputs = Callable[["WalkerPhysics", str, Features, tuple[ca.SX, ca.SX]], list[ca.SX]]
+
+
 class WalkerPhysics:
-    """A physics backend plus the kinematic features the walking task reads."""
+    """A physics backend plus the kinematic features the walking task reads.
+
+    ``task_outputs`` (optional) adds the task's expressions of the features to the compiled call
+    (:meth:`evaluate`).
+    """
 
     def __init__(
-        self, backend: PhysicsBackend, phase_range: tuple[float, float], phase: str = "linear"
+        self,
+        backend: PhysicsBackend,
+        phase_range: tuple[float, float],
+        phase: str = "linear",
+        task_outputs: TaskOutputs | None = None,
     ):
         self.backend = backend
         biped: BipedDynamics = backend.biped
@@ -78,7 +98,16 @@ class WalkerPhysics:
             raise ValueError("the walking task needs a 'torso_top' site on the torso")
         top_body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.site_bodyid[top])
         top_offset = (float(model.site_pos[top][0]), float(model.site_pos[top][2]))
+        #: Per feature field, in order: its index in the flat output (a float field), or the
+        #: slice of its entries (a tuple field).
+        self._places: list[int | slice] = []
+        start = 0
+        for _, size in _LAYOUT:
+            stop = start + (biped.n if size is None else size)
+            self._places.append(start if size == 1 else slice(start, stop))
+            start = stop
         s = biped.symbolic
+        phase_symbols = (ca.SX.sym("p0"), ca.SX.sym("p1"))
         functions = []
         for stance in biped.leg_names:
             labelling = biped.labellings[stance]
@@ -95,21 +124,25 @@ class WalkerPhysics:
                 s.q[labelling.dof_order],
                 s.qd[labelling.dof_order],
             ]
+            flat = ca.vertcat(*parts)
+            extra = (
+                []
+                if task_outputs is None
+                else task_outputs(
+                    self, stance, self._features_of(ca.vertsplit(flat)), phase_symbols
+                )
+            )
             functions.append(
                 ca.Function(
-                    f"{biped.mjmodel_name}_{stance}_features", [s.q, s.qd], [ca.vertcat(*parts)]
+                    f"{biped.mjmodel_name}_{stance}_features",
+                    [s.q, s.qd, ca.vertcat(*phase_symbols)],
+                    [flat, ca.vertcat(*extra)],
                 )
             )
         compiled = CompiledFunction.bundle(functions, f"{biped.mjmodel_name}_features")
         self._features = dict(zip(biped.leg_names, compiled, strict=True))
-        #: Per feature field, in order: its index in the flat output (a float field), or the
-        #: slice of its entries (a tuple field).
-        self._places: list[int | slice] = []
-        start = 0
-        for _, size in _LAYOUT:
-            stop = start + (biped.n if size is None else size)
-            self._places.append(start if size == 1 else slice(start, stop))
-            start = stop
+        #: How many task outputs each evaluation gives.
+        self.task_output_count = functions[0].size1_out(1)
 
     @property
     def stance_leg(self) -> str:
@@ -124,12 +157,19 @@ class WalkerPhysics:
         raise ValueError(f"leg {leg!r} has no knee body")
 
     def features(self) -> Features:
+        return self.evaluate()[0]
+
+    def evaluate(self) -> tuple[Features, np.ndarray]:
+        """The features now, and the task's outputs at them (the evaluation's own array, valid
+        until the next evaluation)."""
         backend = self.backend
         function = self._features[backend.stance_leg]
-        (flat,) = function.evaluate_at(backend.q, backend.qd)
-        values = flat.tolist()
-        fields: list[Any] = [
-            values[place] if place.__class__ is int else tuple(values[place])
-            for place in self._places
-        ]
+        flat, task_values = function.evaluate_at(backend.q, backend.qd, self.gait_phase_range)
+        return self._features_of(flat.tolist()), task_values
+
+    def _features_of(self, values: Any) -> Features:
+        """The :class:`Features` in a flat sequence (numbers or CasADi entries) in layout order."""
+        fields: list[Any] = []
+        for place in self._places:
+            fields.append(values[place] if place.__class__ is int else tuple(values[place]))
         return Features(*fields)

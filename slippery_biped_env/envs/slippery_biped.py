@@ -470,16 +470,18 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         backend: PhysicsBackend = make_backend(physics, biped, controller, **options)
         backend.set_ground(FrictionField.of(self._friction_range[0], self._patches))
         self._backend = backend
-        self._physics = WalkerPhysics(backend, (p0, p1), phase)
-        # Only the chart of the Poincare section is used (start states), which needs the biped
-        # alone: the map itself, which steps a hybrid simulator, is never called here.
-        self._chart = PoincareMap(cast(Any, backend))
         self._task = WalkingTask(
             nominal_speed_mps=self.gait.speed_mps,
             weights=weights,
             min_hip_height_m=min_hip_height,
             max_pitch_rad=max_torso_pitch,
         )
+        # The task's observation and fall tests are compiled with the features (one call).
+        self._physics = WalkerPhysics(backend, (p0, p1), phase, task_outputs=self._task.outputs)
+        self._observed_size = self._task.observation_size(self._physics)
+        # Only the chart of the Poincare section is used (start states), which needs the biped
+        # alone: the map itself, which steps a hybrid simulator, is never called here.
+        self._chart = PoincareMap(cast(Any, backend))
         self._speed_window = SpeedWindow(self.control_period)
         self._torque_limit = float(np.max(np.abs(biped.torque_limits)))
         self._mass_kg, self._gravity = biped.tree.total_mass, -biped.tree.gravity[1]
@@ -558,7 +560,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
                 f"no consistent start found at mu = {self._mu} (reset seed {seed}) in 20 draws "
                 f"of the start noise: {problem}"
             )
-        features = self._physics.features()
+        features, task_values = self._physics.evaluate()
         self._start_x = self._hip_x = float(features.hip[0])
         self._steps_walked = 0
         self._episode_over = None
@@ -568,7 +570,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             for impact in start.impacts:
                 self._estimator.update_impact(*impact)
             self._estimate_friction(snapshot)
-        observation = self._observation(features, snapshot)
+        observation = self._observation(task_values, snapshot)
         info = self._info(features, snapshot, None, events=start.events, reason=None)
         info["impact_loss"] = start.impact_loss  # the touchdown the episode starts with
         info.update(dict.fromkeys(REWARD_KEYS, 0.0))
@@ -585,7 +587,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         action = np.minimum(np.maximum(action, -1.0), 1.0)  # (np.clip costs 3x as much)
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
         result = self._backend.advance(self.control_period, scale * action)
-        features = self._physics.features()
+        features, task_values = self._physics.evaluate()
         snapshot = self._backend.snapshot()
         if self._estimator is not None:
             for impact in result.impacts:  # (what the period's velocity jumps say, first)
@@ -601,7 +603,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         reason = (
             result.termination
             if result.termination is not None
-            else self._task.fall(self._physics, features)
+            else self._task.fall_reason(task_values[self._observed_size :].tolist())
         )
         terms = self._task.reward_terms(
             progress,
@@ -618,7 +620,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         info.update(terms)
         if self.render_mode == "human":
             self.render()
-        return self._observation(features, snapshot), reward, reason is not None, False, info
+        return self._observation(task_values, snapshot), reward, reason is not None, False, info
 
     def get_state(self) -> dict[str, Any]:
         """The env's full state: the physics backend's (the hybrid simulator's
@@ -798,12 +800,16 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         self.gait = self.adaptive.gaits[index]
         self._physics.gait_phase_range = (self.gait.p0, self.gait.p1)
 
-    def _observation(self, features, snapshot) -> np.ndarray:
-        friction: tuple[float, ...] = (snapshot.mu,) if self.observe_friction else ()
-        if self.observe_friction_estimate:
-            assert self._estimator is not None
-            friction += (self._estimator.estimate,)
-        observation = self._task.observation(self._physics, features, friction)
+    def _observation(self, task_values: np.ndarray, snapshot) -> np.ndarray:
+        """The observation: the task's (its first outputs, :meth:`.WalkingTask.outputs`), then
+        what the policy is told of the friction, clipped to the observation space."""
+        observation = task_values[: self._observed_size]  # (a view: the clip makes the copy)
+        if self.observe_friction or self.observe_friction_estimate:
+            friction: list[float] = [snapshot.mu] if self.observe_friction else []
+            if self.observe_friction_estimate:
+                assert self._estimator is not None
+                friction.append(self._estimator.estimate)
+            observation = np.concatenate([observation, friction])
         return np.minimum(np.maximum(observation, self._observation_low), self._observation_high)
 
     def _info(self, features, snapshot, result, *, events, reason) -> dict[str, Any]:

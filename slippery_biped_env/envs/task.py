@@ -6,7 +6,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-import numpy as np
+import casadi as ca
 
 from slippery_biped_env.control.virtual_constraints import phase_fraction
 from slippery_biped_env.envs.physics import Features, WalkerPhysics
@@ -92,26 +92,49 @@ class WalkingTask:
     min_hip_height_m: float = 0.55
     max_pitch_rad: float = 0.6
 
-    def observation(
-        self, physics: WalkerPhysics, features: Features, friction: tuple[float, ...] = ()
-    ) -> np.ndarray:
-        """The observation vector (see the env's table); ``friction`` appends what the policy
-        is told of the friction (the true mu, the robot's estimate of it, both or neither)."""
+    def outputs(
+        self,
+        physics: WalkerPhysics,
+        stance_leg: str,
+        features: Features,
+        phase_range: tuple[ca.SX, ca.SX],
+    ) -> list[ca.SX]:
+        """The task's per-step values as expressions of the features (``physics`` compiles them
+        with the features, :meth:`WalkerPhysics.evaluate`): the observation without its friction
+        entries (see the env's table), then one fall test per :data:`FALL_REASONS` (1 where that
+        reason holds), read back by :meth:`fall_reason`."""
         q_s, qd_s = features.q_stance, features.qd_stance
-        stance_sign = 1.0 if physics.stance_leg == physics.biped.leg_names[0] else -1.0
-        values = (
+        observation = [
             features.hip[1],  # hip height
             *q_s[2:],  # pitch, then sk, sh, nsh, nsk
             *features.hip_velocity,
             *qd_s[2:],
-            self.phase(physics, features),
-            stance_sign,
-            *friction,
-        )
-        return np.array(values, dtype=np.float64)
+            phase_fraction(features.phase_position, *phase_range),
+            ca.SX(1.0 if stance_leg == physics.biped.leg_names[0] else -1.0),  # stance sign
+        ]
+        low, high = physics.joint_ranges[stance_leg]
+        joints = q_s[physics.n_base :]
+        outside = [ca.logic_or(q < lo, q > hi) for q, lo, hi in zip(joints, low, high, strict=True)]
+        tests = [  # in the order of FALL_REASONS
+            features.hip[1] < self.min_hip_height_m,
+            ca.fabs(q_s[2]) > self.max_pitch_rad,
+            ca.fmin(*features.knee_heights) < 0.0,
+            features.torso_top_height < 0.0,
+            ca.sum1(ca.vertcat(*outside)) > 0,
+        ]
+        return [*observation, *tests]
 
-    def phase(self, physics: WalkerPhysics, features: Features) -> float:
-        return phase_fraction(features.phase_position, *physics.gait_phase_range)
+    def observation_size(self, physics: WalkerPhysics) -> int:
+        """How many of :meth:`outputs` are the observation (the rest are the fall tests)."""
+        return physics.task_output_count - len(FALL_REASONS)
+
+    @staticmethod
+    def fall_reason(tests: list[float]) -> str | None:
+        """The first of :data:`FALL_REASONS` whose test in :meth:`outputs` holds, if one does."""
+        for reason, test in zip(FALL_REASONS, tests, strict=True):
+            if test:
+                return reason
+        return None
 
     def reward_terms(
         self,
@@ -137,20 +160,3 @@ class WalkingTask:
             "reward_energy": -weights.energy * positive_work_j / (weight_n * distance),
             "reward_speed_tracking": weights.speed_tracking * alive * math.exp(-(speed_error**2)),
         }
-
-    def fall(self, physics: WalkerPhysics, features: Features) -> str | None:
-        """The fall reason, if the robot has fallen (see :data:`FALL_REASONS`)."""
-        q_s = features.q_stance
-        if features.hip[1] < self.min_hip_height_m:
-            return "hip_too_low"
-        if abs(q_s[2]) > self.max_pitch_rad:
-            return "torso_pitch"
-        if min(features.knee_heights) < 0.0:
-            return "knee_on_ground"
-        if features.torso_top_height < 0.0:
-            return "torso_on_ground"
-        low, high = physics.joint_ranges[physics.stance_leg]
-        joints = q_s[physics.n_base :]
-        if any(q < lo or q > hi for q, lo, hi in zip(joints, low, high, strict=True)):
-            return "joint_limit"
-        return None
