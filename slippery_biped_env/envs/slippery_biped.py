@@ -189,7 +189,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
     them: touchdowns that swap the stance leg, at least 0.1 s apart), ``mcot_plus`` (episode so
     far; NaN until the hip has moved forward), ``termination_reason`` (None or a name below), and
     the ``reward_*`` terms. The state itself is ``env.unwrapped.qpos`` and ``qvel`` (MuJoCo dof
-    order), for plots and offline rendering.
+    order), for plots and offline rendering. The info is a plain ``dict`` (a
+    :class:`~slippery_biped_env.envs.info.StepInfo`, whose deep copy, which SB3's ``DummyVecEnv``
+    takes at every step, is quick).
 
     ## Starting State
     The gait's state just before a touchdown, its joint angles and velocities perturbed uniformly
