@@ -36,12 +36,21 @@ def reference_mode(stance_mode: FootMode) -> tuple[str, float]:
 #: touch, which stick, their slip directions and the boundaries of a foot that has none yet
 #: (looked up at every load, the event path's most frequent call).
 _SLIP_DIRECTIONS = {domain: domain.slip_direction for domain in Domain}
+
+
+def _constant(values: list[float]) -> np.ndarray:
+    """A read-only float array (shared by every load: copied in, never changed)."""
+    array = np.array(values, dtype=float)
+    array.flags.writeable = False
+    return array
+
+
 _DOUBLE_INPUTS = {
     (first, second): (
-        np.array([first is not FootMode.FLIGHT, second is not FootMode.FLIGHT], dtype=float),
-        np.array([first is FootMode.STICK, second is FootMode.STICK], dtype=float),
-        np.array([first.slip_direction, second.slip_direction], dtype=float),
-        np.array([first.slip_direction * FAR, second.slip_direction * FAR], dtype=float),
+        _constant([first is not FootMode.FLIGHT, second is not FootMode.FLIGHT]),
+        _constant([first is FootMode.STICK, second is FootMode.STICK]),
+        _constant([first.slip_direction, second.slip_direction]),
+        _constant([first.slip_direction * FAR, second.slip_direction * FAR]),
     )
     for first in FootMode
     for second in FootMode
