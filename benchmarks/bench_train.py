@@ -11,7 +11,9 @@ per step bounds that ratio, so the env's share of PPO's step time is reported to
 vectorised envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's
 time. A third row runs SlipperyBiped as ``train.py`` now steps it: one batched VectorEnv behind
 ``slippery_biped_env.agents.envs.VectorEnvAdapter``
-(``slippery_biped_env.agents.envs.make_vec_env``, with its episode summaries).
+(``slippery_biped_env.agents.envs.make_vec_env``, with its episode summaries). Beside the ratio of
+the totals, each round's ratio (its rollouts ran back to back) gives a median and a range: on a
+machine whose speed drifts, one run's ratio strays by a tenth or more.
 
 Run: ``python benchmarks/bench_train.py [--rollouts 3] [--n-envs 4]``.
 """
@@ -19,6 +21,7 @@ Run: ``python benchmarks/bench_train.py [--rollouts 3] [--n-envs 4]``.
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import numpy as np
@@ -64,12 +67,13 @@ def main() -> None:
         model.set_logger(Logger(folder=None, output_formats=[]))  # (no SB3-<date> temp folder)
         model.learn(rollout)  # warm-up: first resets, compilation caches, allocation
         models[env_id] = model
-    elapsed = dict.fromkeys(models, 0.0)
+    times: dict[str, list[float]] = {env_id: [] for env_id in models}  # s per rollout
     for _ in range(args.rollouts):
         for env_id, model in models.items():
             start = time.perf_counter()
             model.learn(rollout, reset_num_timesteps=False)
-            elapsed[env_id] += time.perf_counter() - start
+            times[env_id].append(time.perf_counter() - start)
+    elapsed = {env_id: sum(seconds) for env_id, seconds in times.items()}
     rates = {env_id: args.rollouts * rollout / seconds for env_id, seconds in elapsed.items()}
     alone = {
         env_id: env_alone_s(model.get_env(), args.rollouts * n_steps)
@@ -81,7 +85,16 @@ def main() -> None:
         print(f"  {env_id:26s} {rate:7.0f} env steps/s, the env {share:.0%} of PPO's time")
     walker = rates["Walker2d-v5"]
     for env_id in (LATEST_ENV_ID, BATCHED):
-        print(f"ratio {env_id} / Walker2d-v5: {rates[env_id] / walker:.2f} (target >= 1.2)")
+        # Each round's rollouts ran back to back, so their ratio sees the machine alike; the
+        # median and range over rounds show how far this noisy machine moves one run's figure.
+        rounds = sorted(
+            w / ours for w, ours in zip(times["Walker2d-v5"], times[env_id], strict=True)
+        )
+        print(
+            f"ratio {env_id} / Walker2d-v5: {rates[env_id] / walker:.2f} (target >= 1.2); "
+            f"per round: median {statistics.median(rounds):.2f}, "
+            f"range {rounds[0]:.2f}-{rounds[-1]:.2f}"
+        )
 
 
 def env_alone_s(venv, steps: int) -> float:
