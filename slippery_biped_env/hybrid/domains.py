@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-__all__ = ["PAPER_EDGES", "Domain", "FootMode", "FootModes", "edge_name", "vertex"]
+__all__ = ["AIRBORNE", "PAPER_EDGES", "Domain", "FootMode", "FootModes", "edge_name", "vertex"]
 
 #: The vertex label of each kind in the paper's graph (``f`` flight, ``d`` double support).
 _VERTICES = {"stick": "0", "slip": "s", "flight": "f", "double": "d"}
@@ -111,6 +111,8 @@ PAPER_EDGES = ("0->s", "s->0", "s->s", "I:0->0", "I:0->s", "I:s->0", "I:s->s")
 
 #: What both feet do: (stance foot, other foot).
 FootModes = tuple[FootMode, FootMode]
+#: Both feet in the air (flight).
+AIRBORNE: FootModes = (FootMode.FLIGHT, FootMode.FLIGHT)
 
 
 def vertex(domain: Domain, modes: FootModes | None = None) -> str:

@@ -11,16 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from slippery_biped_env.hybrid.domains import Domain, FootMode, FootModes
+from slippery_biped_env.hybrid.domains import AIRBORNE, Domain, FootMode, FootModes
 from slippery_biped_env.hybrid.terrain import FrictionField
 
 __all__ = ["FAR", "FootContacts"]
 
 FAR = 1e12  # m: stands in for "no friction-patch boundary ahead"
-_AIRBORNE: FootModes = (FootMode.FLIGHT, FootMode.FLIGHT)
 #: What each foot does in each domain but double support (read at every control period).
 _SINGLE_SUPPORT_MODES: dict[Domain, FootModes] = {
-    domain: _AIRBORNE if domain is Domain.FLIGHT else (domain.stance_mode, FootMode.FLIGHT)
+    domain: AIRBORNE if domain is Domain.FLIGHT else (domain.stance_mode, FootMode.FLIGHT)
     for domain in Domain
     if domain is not Domain.DOUBLE
 }

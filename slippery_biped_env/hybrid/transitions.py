@@ -42,7 +42,7 @@ from slippery_biped_env.hybrid.decisions import (
     choose_impact,
     is_grazing,
 )
-from slippery_biped_env.hybrid.domains import Domain, FootMode, FootModes, edge_name
+from slippery_biped_env.hybrid.domains import AIRBORNE, Domain, FootMode, FootModes, edge_name
 from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.events import Event, Fault
 from slippery_biped_env.hybrid.guards import (
@@ -59,7 +59,6 @@ from slippery_biped_env.hybrid.validation import all_finite
 
 __all__ = ["Snapshot", "TransitionRules", "mode_of"]
 
-_AIRBORNE: FootModes = (FootMode.FLIGHT, FootMode.FLIGHT)
 #: The mode a foot takes, by continuity, when one of these guards of its fires.
 _FORCED_MODES = {
     Guard.LIFTOFF: FootMode.FLIGHT,
@@ -436,7 +435,7 @@ class TransitionRules:
             contacts.swap()
             modes = (other_mode, FootMode.FLIGHT)
             stance_mode, other_mode = modes
-        if modes == _AIRBORNE:
+        if modes == AIRBORNE:
             if (fault := self._no_flight()) is not None:
                 return fault
             domain = Domain.FLIGHT
