@@ -156,9 +156,6 @@ class WalkerPhysics:
                 return body.name
         raise ValueError(f"leg {leg!r} has no knee body")
 
-    def features(self) -> Features:
-        return self.evaluate()[0]
-
     def evaluate(self) -> tuple[Features, np.ndarray]:
         """The features now, and the task's outputs at them (the evaluation's own array, valid
         until the next evaluation)."""
