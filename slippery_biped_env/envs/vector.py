@@ -51,12 +51,7 @@ def add_info(
         else:
             array = vector_infos.get(key)
             if array is None:  # (typed by the first env that has the key, as Gymnasium's)
-                if type(value) in (int, float, bool) or issubclass(type(value), np.number):
-                    array = np.zeros(num_envs, dtype=type(value))
-                elif isinstance(value, np.ndarray):
-                    array = np.zeros((num_envs, *value.shape), dtype=value.dtype)
-                else:
-                    array = np.full(num_envs, fill_value=None, dtype=object)
+                array = _column_for(value, num_envs)
             array[env_num] = value
         mask = vector_infos.get(f"_{key}")
         if mask is None:
@@ -64,6 +59,16 @@ def add_info(
         mask[env_num] = True
         vector_infos[key], vector_infos[f"_{key}"] = array, mask
     return vector_infos
+
+
+def _column_for(value: Any, num_envs: int) -> np.ndarray:
+    """Gymnasium's empty column for an info value: numbers typed as the value, arrays stacked,
+    anything else in an object array."""
+    if type(value) in (int, float, bool) or issubclass(type(value), np.number):
+        return np.zeros(num_envs, dtype=type(value))
+    if isinstance(value, np.ndarray):
+        return np.zeros((num_envs, *value.shape), dtype=value.dtype)
+    return np.full(num_envs, fill_value=None, dtype=object)
 
 
 def _same_flat_keys(infos: list[dict[str, Any]]) -> bool:
@@ -84,14 +89,10 @@ def _merged_by_key(infos: list[dict[str, Any]]) -> dict[str, Any]:
     merged: dict[str, Any] = {}
     for key, first in infos[0].items():
         column = [info[key] for info in infos]
-        if type(first) in (int, float, bool) or issubclass(type(first), np.number):
-            array = np.zeros(num_envs, dtype=type(first))
-            array[:] = column
-        elif isinstance(first, np.ndarray):
-            array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
+        array = _column_for(first, num_envs)
+        if array.dtype != object:
             array[:] = column
         else:  # (one by one: a slice would take tuples and lists for rows)
-            array = np.full(num_envs, fill_value=None, dtype=object)
             for i, value in enumerate(column):
                 array[i] = value
         merged[key], merged[f"_{key}"] = array, np.ones(num_envs, dtype=np.bool_)
