@@ -101,7 +101,11 @@ class BipedDynamics:
         key = q.tobytes() + qd.tobytes()
         if self._last is not None and self._last[0] == key:
             return self._last[1]
-        values = self._numeric(q, qd)
+        numeric = self._numeric
+        if q.shape == qd.shape == numeric.inputs[0].shape:  # (the unchecked call: a third faster)
+            values = [value.copy() for value in numeric.evaluate_at(q, qd)]
+        else:  # (the checked call: other shapes that fit, or an error that names the misfit)
+            values = list(numeric(q, qd))
         for value in values:
             value.flags.writeable = False
         feet = {
