@@ -161,14 +161,8 @@ class CompiledBindings:
         if self._integrated_parameters.size:
             arg.p[:] = self._integrated_parameters
         if domain is Domain.DOUBLE:
-            modes = contacts.modes if modes is None else modes
-            contact, stick, sigmas, far = _DOUBLE_INPUTS[modes]
             arg.mu[:] = contacts.mu
-            arg.contact[:] = contact
-            arg.stick[:] = stick
-            arg.sigma[:] = sigmas
-            current = motion.domain is Domain.DOUBLE and modes == contacts.modes
-            arg.x_b[:] = contacts.boundaries if current else far
+            self.load_modes(function, motion, contacts.modes if modes is None else modes)
         else:
             sigma = _SLIP_DIRECTIONS[domain]
             arg.mu[0] = contacts.mu[0] if mu is None else mu
@@ -180,6 +174,19 @@ class CompiledBindings:
         elif hasattr(arg, "h"):
             arg.h[0] = 0.0
             arg.tol[0] = self.tolerance
+
+    @staticmethod
+    def load_modes(function, motion: Motion, modes: FootModes) -> None:
+        """Fill a double-support function's inputs that say the feet's ``modes`` (which touch,
+        which stick, their slip directions and boundaries), leaving the others as they are: a
+        contact decision loads the state once and then each candidate's modes."""
+        contacts, arg = motion.contacts, function.arg
+        contact, stick, sigmas, far = _DOUBLE_INPUTS[modes]
+        arg.contact[:] = contact
+        arg.stick[:] = stick
+        arg.sigma[:] = sigmas
+        current = motion.domain is Domain.DOUBLE and modes == contacts.modes
+        arg.x_b[:] = contacts.boundaries if current else far
 
     def observe(
         self,

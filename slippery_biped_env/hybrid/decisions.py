@@ -29,15 +29,16 @@ separates.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from slippery_biped_env.hybrid.contact import contact_impulse
 from slippery_biped_env.hybrid.domains import FootMode, FootModes
 from slippery_biped_env.hybrid.events import Verdict
-from slippery_biped_env.hybrid.validation import all_finite
 
 __all__ = [
     "GROUND_TOL",
@@ -64,9 +65,9 @@ _REDUNDANT = (
 )
 
 
-@dataclass(frozen=True)
-class ContactOutcome:
-    """The contact problem solved in one candidate pair of modes, at the current state.
+class ContactOutcome(NamedTuple):
+    """The contact problem solved in one candidate pair of modes, at the current state (a named
+    tuple: a decision makes up to sixteen).
 
     ``forces`` and ``accelerations`` are (2, 2): per foot (stance first), (lambda_x, lambda_z) in N
     and the foot's (x, z) acceleration in m/s^2. ``painleve`` is the problem's Painleve quantity
@@ -114,8 +115,8 @@ def _foot_consistent(
     grounded: bool,
     at_rest: bool,
     mu: float,
-    force: np.ndarray,
-    acceleration: np.ndarray,
+    force: Sequence[float],
+    acceleration: Sequence[float],
     *,
     on_boundary: bool = False,
 ) -> bool:
@@ -191,7 +192,11 @@ def _choose(
             else:
                 redundant = True
             continue
-        if not (all_finite(outcome.forces) and all_finite(outcome.accelerations)):
+        # (as floats: the same IEEE operations as on numpy's scalars, a fraction of the cost)
+        forces, accelerations = outcome.forces.tolist(), outcome.accelerations.tolist()
+        if not all(
+            map(math.isfinite, (*forces[0], *forces[1], *accelerations[0], *accelerations[1]))
+        ):
             continue
         if not all(
             _foot_consistent(
@@ -199,7 +204,8 @@ def _choose(
                 on_ground[i],
                 at_rest[i],
                 mu[i],
-                *_foot(outcome, i),
+                forces[i],
+                accelerations[i],
                 on_boundary=on_boundary,
             )
             for i in range(2)
@@ -234,10 +240,6 @@ def _choose(
             )
         return Verdict("contact_inconsistent", detail)
     return Verdict("contact_ambiguous", f"several contact modes are consistent: {names}")
-
-
-def _foot(outcome: ContactOutcome, i: int) -> tuple[np.ndarray, np.ndarray]:
-    return outcome.forces[i], outcome.accelerations[i]
 
 
 @dataclass(frozen=True)

@@ -79,4 +79,4 @@ class FootContacts:
         foot that does not slide)."""
         if not sigma:
             return FAR
-        return float(np.clip(friction.next_boundary(x, sigma), -FAR, FAR))
+        return min(max(float(friction.next_boundary(x, sigma)), -FAR), FAR)  # (np.clip: 5 us)

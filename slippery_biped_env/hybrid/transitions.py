@@ -25,6 +25,7 @@ at zero or already violated is resolved at once instead of being missed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -257,7 +258,7 @@ class TransitionRules:
         if (fault := self.check_finite(observation)) is not None:
             return fault
         decision = choose_contact_modes(
-            self._solve_contacts,
+            self._contact_problem(),
             on_ground,
             velocity,  # type: ignore[arg-type]
             mu,  # type: ignore[arg-type]
@@ -468,19 +469,28 @@ class TransitionRules:
         self.refresh_guards()
         return None
 
-    def _solve_contacts(self, modes: FootModes) -> ContactOutcome:
-        """The contact problem in ``modes`` (stance foot first) at the current state, all under
-        the current labelling of the legs (the torques the controller applies now)."""
-        observation = self.bindings.observe(
-            self.motion, Domain.DOUBLE, self.motion.held, modes=modes
-        )
-        return ContactOutcome(
-            modes,
-            observation.contact_forces,
-            observation.feet_acceleration,
-            observation.guards[DOUBLE_PAINLEVE_GUARD],
-            observation.torque,
-        )
+    def _contact_problem(self) -> Callable[[FootModes], ContactOutcome]:
+        """The contact problem at the current state, in any pair of ``modes`` (stance foot
+        first), all under the current labelling of the legs (the torques the controller applies
+        now). The state, the held input and the feet's mu are loaded once for the decision, and
+        each candidate's modes as it comes (a decision solves up to sixteen)."""
+        motion, bindings = self.motion, self.bindings
+        observe = bindings.of(motion, Domain.DOUBLE).observe
+        bindings.load(observe, motion, motion.x, 0.0, Domain.DOUBLE, motion.held)
+        res = observe.res
+
+        def solve(modes: FootModes) -> ContactOutcome:
+            bindings.load_modes(observe, motion, modes)
+            observe.evaluate()
+            return ContactOutcome(
+                modes,
+                res.contact_forces.reshape(2, 2).copy(),
+                res.feet_acceleration.reshape(2, 2).copy(),
+                float(res.guards[DOUBLE_PAINLEVE_GUARD]),
+                res.torque.copy(),
+            )
+
+        return solve
 
     def _no_flight(self) -> Fault | None:
         """The ``liftoff`` fault of a simulation that does not simulate flight."""
@@ -548,8 +558,11 @@ class TransitionRules:
 
     def refresh_guards(self) -> None:
         """The current domain's guard values, for the next integration call."""
-        motion = self.motion
-        self.stepper.guards = self.bindings.observe(motion, motion.domain, motion.held).guards
+        motion, bindings = self.motion, self.bindings
+        observe = bindings.of(motion).observe
+        bindings.load(observe, motion, motion.x, 0.0)
+        observe.evaluate()
+        self.stepper.guards = observe.res.guards.copy()
 
     def check_finite(self, observation: Observation) -> Fault | None:
         """A fault if torques, forces or accelerations are NaN or infinite."""
