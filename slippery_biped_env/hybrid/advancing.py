@@ -20,8 +20,9 @@ import numpy as np
 from slippery_biped_env.hybrid.bindings import reference_mode
 from slippery_biped_env.hybrid.decisions import GROUND_TOL
 from slippery_biped_env.hybrid.domains import Domain, FootMode, edge_name
-from slippery_biped_env.hybrid.events import Fault, SlideSample
+from slippery_biped_env.hybrid.events import AdvanceResult, Fault, SlideSample
 from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot, slide_speed
+from slippery_biped_env.hybrid.integrator import ACCOUNTS
 from slippery_biped_env.hybrid.recording import TrajectoryRecorder
 from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS, ChainRun
 from slippery_biped_env.hybrid.stepping import reached
@@ -74,11 +75,34 @@ class AdvanceLoop:
         self.track_slides = False
         self.fastest_slide: SlideSample | None = None
 
-    def begin(self) -> None:
-        """A new advance: its budget of integration calls starts again, and so does the search
-        for its fastest slide."""
+    def advance(self, duration: float, held: np.ndarray) -> AdvanceResult:
+        """:meth:`.HybridSimulator.advance` of ``duration`` seconds (checked by the caller) with
+        the input ``held``: through the events to the end (or to a fault), and what it did."""
+        motion, n = self.motion, self.motion.n
+        motion.observed = None
+        start_time, start_accounts = motion.time, motion.x[2 * n :].copy()
+        start_loss = motion.impact_loss
+        end_time = motion.time + duration
+        # A new advance: its budget of integration calls starts again, and so does the search
+        # for its fastest slide.
         self.calls = 0
         self.fastest_slide = None
+        if self.sample_clock is None:
+            motion.held = held
+            fault = self.run_until(end_time, duration)
+        else:
+            fault = self.run_sampled(end_time, duration, held)
+        if fault is None:
+            motion.time = end_time  # absorb round-off of the substep sums
+        delta = motion.x[2 * n :] - start_accounts
+        return AdvanceResult(
+            events=self.log_book.take_pending(),
+            duration=motion.time - start_time,
+            impact_loss=motion.impact_loss - start_loss,
+            fault=motion.fault,
+            fastest_slide=self.fastest_slide,
+            **dict(zip(ACCOUNTS, delta.tolist(), strict=True)),
+        )
 
     def run_until(
         self, end_time: float, duration: float, *, until_impact: bool = False

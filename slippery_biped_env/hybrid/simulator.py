@@ -28,7 +28,7 @@ from slippery_biped_env.hybrid.controller import Controller, PassiveController
 from slippery_biped_env.hybrid.domains import Domain, FootModes
 from slippery_biped_env.hybrid.eventlog import EventLog
 from slippery_biped_env.hybrid.events import AdvanceResult, Event, Fault
-from slippery_biped_env.hybrid.integrator import ACCOUNTS, DEFAULT_TOLERANCE
+from slippery_biped_env.hybrid.integrator import DEFAULT_TOLERANCE
 from slippery_biped_env.hybrid.motion import Motion
 from slippery_biped_env.hybrid.recording import Trajectory, TrajectoryRecorder
 from slippery_biped_env.hybrid.sampling import SampleClock
@@ -353,28 +353,7 @@ class HybridSimulator:
             raise SimulationFault(f"the simulation has ended: {motion.fault}")
         if not (math.isfinite(duration) and duration >= 0):
             raise ValueError(f"duration must be a non-negative number of seconds, not {duration}")
-        held = check_held(held_input, self._m)
-        motion.observed = None
-        start_time, start_accounts = motion.time, motion.x[2 * self._n :].copy()
-        start_loss = motion.impact_loss
-        end_time = motion.time + duration
-        self._loop.begin()
-        if self.sample_clock is None:
-            motion.held = held
-            fault = self._loop.run_until(end_time, duration)
-        else:
-            fault = self._loop.run_sampled(end_time, duration, held)
-        if fault is None:
-            motion.time = end_time  # absorb round-off of the substep sums
-        delta = motion.x[2 * self._n :] - start_accounts
-        return AdvanceResult(
-            events=self._log_book.take_pending(),
-            duration=motion.time - start_time,
-            impact_loss=motion.impact_loss - start_loss,
-            fault=motion.fault,
-            fastest_slide=self._loop.fastest_slide,
-            **dict(zip(ACCOUNTS, delta.tolist(), strict=True)),
-        )
+        return self._loop.advance(duration, check_held(held_input, self._m))
 
     def trajectory(self) -> Trajectory:
         """Every recorded substep since reset (needs ``record=True``), events included."""
