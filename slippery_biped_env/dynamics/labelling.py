@@ -55,8 +55,12 @@ class StanceLabelling:
         return out
 
     def torques_to_mujoco(self, torque_stance: np.ndarray) -> np.ndarray:
-        """Actuator torques in stance order (sk, sh, nsh, nsk) to MuJoCo's actuator order."""
-        return np.asarray(torque_stance)[..., self._actuator_inverse]
+        """Actuator torques in stance order (sk, sh, nsh, nsk) to MuJoCo's actuator order (the
+        last axis, of a stack too)."""
+        torque_stance = np.asarray(torque_stance)
+        if torque_stance.ndim == 1:  # (every period: a plain index costs a sixth of the general)
+            return torque_stance[self._actuator_inverse]
+        return torque_stance[..., self._actuator_inverse]
 
     @cached_property
     def _actuator_inverse(self) -> np.ndarray:

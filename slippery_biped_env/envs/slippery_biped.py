@@ -512,6 +512,9 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             self._blend = GaitBlend(biped, self.gait.phase_variable)
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._observation_low, self._observation_high = low, high
+        #: The bounds a residual or torque action is clipped to, as arrays (a scalar bound is
+        #: converted at every call).
+        self._action_low, self._action_high = np.full(4, -1.0), np.full(4, 1.0)
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self._mu = self._friction_range[0]
         self._start_x = 0.0
@@ -586,7 +589,8 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
             raise ValueError(f"the action must have shape (4,), not {action.shape}")
         if not all_finite(action):
             raise ValueError(f"the action must be finite, got {action.tolist()}")
-        action = np.minimum(np.maximum(action, -1.0), 1.0)  # (np.clip costs 3x as much)
+        # (np.clip costs 3x as much, and scalar bounds are converted at every call)
+        action = np.minimum(np.maximum(action, self._action_low), self._action_high)
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
         result = self._backend.advance(self.control_period, scale * action)
         features, task_values = self._physics.evaluate()

@@ -80,7 +80,7 @@ class AdvanceLoop:
         the input ``held``: through the events to the end (or to a fault), and what it did."""
         motion, n = self.motion, self.motion.n
         motion.observed = None
-        start_time, start_accounts = motion.time, motion.x[2 * n :].copy()
+        start_time, start_accounts = motion.time, motion.x[2 * n :].tolist()
         start_loss = motion.impact_loss
         end_time = motion.time + duration
         # A new advance: its budget of integration calls starts again, and so does the search
@@ -94,14 +94,16 @@ class AdvanceLoop:
             fault = self.run_sampled(end_time, duration, held)
         if fault is None:
             motion.time = end_time  # absorb round-off of the substep sums
-        delta = motion.x[2 * n :] - start_accounts
+        # (floats: the same subtractions as numpy's, without two small-array operations)
+        accounts = zip(motion.x[2 * n :].tolist(), start_accounts, strict=True)
+        delta = [end - start for end, start in accounts]
         return AdvanceResult(
             events=self.log_book.take_pending(),
             duration=motion.time - start_time,
             impact_loss=motion.impact_loss - start_loss,
             fault=motion.fault,
             fastest_slide=self.fastest_slide,
-            **dict(zip(ACCOUNTS, delta.tolist(), strict=True)),
+            **dict(zip(ACCOUNTS, delta, strict=True)),
         )
 
     def run_until(
@@ -135,8 +137,7 @@ class AdvanceLoop:
         clock, motion, rules = self.sample_clock, self.motion, self.rules
         assert clock is not None
         motion.held_per_motor = self.bindings.to_motors(motion.stance, held)
-        order = self.bindings.actuator_order(motion.stance)
-        motion.held = motion.reference_sample + motion.held_per_motor[order]
+        motion.held = motion.reference_sample + held  # (held is in the stance order now)
         due = clock.is_due(motion.next_sample_s, motion.time)
         if due and (fault := rules.sample(motion.foot_modes[0])) is not None:
             return fault
