@@ -278,6 +278,8 @@ def choose_impact(
     )
     consistent: list[ImpactOutcome] = []
     singular, redundant = [], False
+    rows_of = [(jac_x, jac_z) for jac_x, jac_z in jacobians]  # (J_x, J_z) per foot
+    slide_directions: dict[tuple[int, int], np.ndarray] = {}  # Jt per (foot, sigma), as needed
     for modes in itertools.product(landing_modes, other_modes):
         sticking_found = bool(consistent) and consistent[0].modes[0] is FootMode.STICK
         if sticking_found and modes[0] is not FootMode.STICK:
@@ -285,14 +287,17 @@ def choose_impact(
         rows, directions = [], []
         owners: list[tuple[int, int | None]] = []
         for foot, mode in enumerate(modes):
-            jac_x, jac_z = jacobians[foot]
+            jac_x, jac_z = rows_of[foot]
             if mode is FootMode.STICK:
                 rows += [jac_x, jac_z]
                 directions += [jac_x, jac_z]
                 owners += [(foot, 0), (foot, 1)]
             elif mode in _SLIPS:
+                sigma = mode.slip_direction
+                if (foot, sigma) not in slide_directions:
+                    slide_directions[foot, sigma] = jac_z - sigma * mu[foot] * jac_x
                 rows.append(jac_z)
-                directions.append(jac_z - mode.slip_direction * mu[foot] * jac_x)
+                directions.append(slide_directions[foot, sigma])
                 owners.append((foot, None))
         magnitudes, qd_plus, determinant = contact_impulse(
             mass_matrix, np.array(rows), np.array(directions).T, qd_minus
