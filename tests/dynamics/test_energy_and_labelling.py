@@ -138,3 +138,28 @@ def test_evaluate_keeps_the_last_state_read_only(biped):
     fresh = BipedDynamics(biped.mjmodel).evaluate(q, other_qd)
     np.testing.assert_array_equal(second.mass_matrix, fresh.mass_matrix)
     assert second.kinetic_energy == fresh.kinetic_energy != first.kinetic_energy
+
+
+def test_evaluate_takes_inputs_of_another_shape_that_fit_by_the_checked_call(amber):
+    """State vectors of the model's shape take the unchecked compiled call; a column of the
+    same entries takes the checked one, with the same numbers."""
+    rng = np.random.default_rng(4)
+    q, qd = rng.uniform(-1.0, 1.0, amber.n), rng.normal(0.0, 1.0, amber.n)
+    flat = amber.evaluate(q, qd)
+    column = BipedDynamics(amber.mjmodel).evaluate(q[:, None], qd[:, None])
+    for got, want in zip(column, flat, strict=True):
+        if isinstance(want, dict):
+            for leg in want:
+                for a, b in zip(got[leg], want[leg], strict=True):
+                    np.testing.assert_array_equal(a, b)
+        else:
+            np.testing.assert_array_equal(got, want)
+
+
+def test_torque_reordering_is_the_same_for_one_vector_and_for_a_stack(amber):
+    labelling = amber.labellings["right"]
+    stack = np.arange(12.0).reshape(3, 4)
+    reordered = labelling.torques_to_mujoco(stack)
+    for row, out in zip(stack, reordered, strict=True):
+        np.testing.assert_array_equal(labelling.torques_to_mujoco(row), out)
+        np.testing.assert_array_equal(out[labelling.actuator_order], row)

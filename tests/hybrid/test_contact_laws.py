@@ -13,6 +13,7 @@ import pytest
 
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import Domain, domain_dynamics, slipping_impact, sticking_impact
+from slippery_biped_env.hybrid.contact import contact_impulse
 from tests.conftest import TEST_MODELS, random_states
 
 
@@ -135,3 +136,32 @@ def test_slipping_impact_lies_on_the_cone_and_never_adds_energy_when_consistent(
                 consistent_cases += 1
                 assert 0.5 * qd_plus @ mass @ qd_plus <= 0.5 * qd @ mass @ qd + 1e-9
     assert consistent_cases > 20
+
+
+def test_contact_impulse_is_numpys_linear_algebra_bit_for_bit(biped):
+    """The impulse solves LAPACK through numpy.linalg's own kernels (without its wrapper): the
+    same numbers as ``np.linalg.solve`` and ``np.linalg.det``, to the last bit, for sticking and
+    slipping feet alike."""
+    for q, qd in random_states(biped.n, 20, seed=8):
+        terms = biped.evaluate(q, qd)
+        left, right = terms.feet["left"].jacobian, terms.feet["right"].jacobian
+        sliding = right[1] - 0.4 * right[0]  # (a foot slipping forward on mu = 0.4)
+        rows, directions = np.vstack([left, right[1]]), np.vstack([left, sliding]).T
+        inv_p = np.linalg.solve(terms.mass_matrix, directions)
+        matrix = rows @ inv_p
+        determinant = float(np.linalg.det(matrix))
+        magnitudes, qd_plus, got_determinant = contact_impulse(
+            terms.mass_matrix, rows, directions, qd
+        )
+        assert got_determinant == determinant
+        if determinant > 0:
+            want = -np.linalg.solve(matrix, rows @ qd)
+            np.testing.assert_array_equal(magnitudes, want)
+            np.testing.assert_array_equal(qd_plus, qd + inv_p @ want)
+        else:
+            assert np.isnan(magnitudes).all() and np.isnan(qd_plus).all()
+
+
+def test_contact_impulse_reports_a_singular_mass_matrix_as_numpy_does():
+    with pytest.raises(np.linalg.LinAlgError, match="Singular matrix"):
+        contact_impulse(np.zeros((3, 3)), np.eye(3)[:1], np.eye(3)[:, :1], np.ones(3))

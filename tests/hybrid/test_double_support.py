@@ -11,6 +11,7 @@ from scipy.optimize import brentq, minimize
 from slippery_biped_env.dynamics import BipedDynamics
 from slippery_biped_env.hybrid import Domain, FootMode, HybridSimulator, JointPD, PassiveController
 from slippery_biped_env.hybrid.decisions import choose_impact, is_grazing
+from slippery_biped_env.hybrid.foot_contacts import FAR
 from tests.hybrid.scenarios import energy_balance_error, run
 
 
@@ -206,3 +207,46 @@ def test_a_state_saved_with_domains_for_modes_restores_as_foot_modes(amber):
     assert sim.foot_modes == (FootMode.STICK, FootMode.SLIP_FORWARD)
     assert [event.edge for event in run(sim, 0.3)] == ahead and "d0s->d00" in ahead
     assert (sim.q == q_ahead).all()
+
+
+def test_a_contact_decision_that_loads_only_the_modes_solves_each_candidate_afresh(amber):
+    """A contact decision loads the state, the held input and mu once, then each candidate's
+    modes (``CompiledBindings.load_modes``): every pair of modes, in any order, gives what the
+    double-support function gives with all its inputs written out for that pair, to the last
+    bit (which feet touch, which stick, their slip directions, their boundaries)."""
+    q, _ = _double_stance(amber)
+    sim = HybridSimulator(amber, PassiveController(), friction=0.3)
+    sim.reset(q, np.zeros(amber.n), "left")
+    assert sim.domain is Domain.DOUBLE
+    motion, bindings = sim._motion, sim._bindings
+    rng = np.random.default_rng(2)
+    motion.x[amber.n : 2 * amber.n] = rng.normal(0.0, 0.3, amber.n)
+    motion.held = rng.uniform(-5.0, 5.0, 4)
+    observe = bindings.of(motion, Domain.DOUBLE).observe
+
+    def written_out(modes) -> dict[str, np.ndarray]:
+        current = modes == motion.contacts.modes
+        return {
+            "x": motion.x,
+            "v": motion.held,
+            "mu": motion.contacts.mu,
+            "contact": np.array([mode is not FootMode.FLIGHT for mode in modes], dtype=float),
+            "stick": np.array([mode is FootMode.STICK for mode in modes], dtype=float),
+            "sigma": np.array([mode.slip_direction for mode in modes], dtype=float),
+            "p": np.zeros(0),
+            "x_b": motion.contacts.boundaries.copy()
+            if current
+            else np.array([mode.slip_direction * FAR for mode in modes]),
+        }
+
+    pairs = [(first, second) for first in FootMode for second in FootMode]
+    rng.shuffle(pairs)
+    bindings.load(observe, motion, motion.x, 0.0, Domain.DOUBLE, motion.held)
+    reference = observe.function
+    for modes in pairs:
+        bindings.load_modes(observe, motion, modes)
+        observe.evaluate()
+        inputs = written_out(modes)
+        want = reference.call([inputs[name] for name in reference.name_in()])
+        for got, expected in zip(observe.outputs, want, strict=True):
+            np.testing.assert_array_equal(got, np.asarray(expected).ravel(order="F"))
