@@ -1,17 +1,19 @@
 """Where one ``SlipperyBiped-v2`` step goes: inclusive wall time per step of its main parts.
 
-Times the env's own steps on dry ground and on ice (zero residual), with a timer around each
-part listed in :data:`PARTS` (the physics backend's advance and snapshot, the features' call, the
-info, the observation and the reward, and inside the advance the sample chain's compiled call
-and the transitions at events). Times are inclusive, so nested parts overlap: the chain's call is
-inside the advance. Every timer adds a fraction of a microsecond, so the parts' sum runs a little
-over the untimed step, which is printed beside it. The parts are timed inside the step, where
-each costs more than in a loop of its own (a loop of its own keeps its code and data in the
-caches).
+Times the env's own steps in three settings: dry ground and ice with a zero residual, and ice
+with random residuals. The last draws them uniformly from the whole action box, as an untrained
+policy acts: the legs touch down often and the feet's modes are decided again and again, the
+event path that dominates training on slippery ground. A timer goes around each part listed in
+:data:`PARTS`: the physics backend's advance and snapshot, the features' call, the info, the
+observation and the reward, and inside the advance the sample chain's compiled call and the
+transitions at events. Times are inclusive, so nested parts overlap: the chain's call is inside
+the advance. Every timer adds a fraction of a microsecond, so the parts' sum runs a little over
+the untimed step, which is printed beside it. The parts are timed inside the step, where each
+costs more than in a loop of its own (a loop of its own keeps its code and data in the caches).
 
-A second table replays the periods that held an event (from their saved states,
-``get_state`` / ``set_state``) and gives what such a period costs, and in what: the impact
-decision, the contact decision after it and the located step.
+A second table per setting replays the periods that held an event (from their saved states,
+``get_state`` / ``set_state``, with their actions) and gives what such a period costs, and in
+what: the impact decision, the contact decision after it and the located step.
 
 Run: ``PYTHONPATH=. python benchmarks/step_breakdown.py [--steps 3000]``.
 """
@@ -102,54 +104,60 @@ def _print(title: str, timers: Timers, count: int, untimed_us: float) -> None:
             print(f"  {label:32s} {per:8.1f} us  ({timers.calls[label] / count:.2f} calls)")
 
 
-def breakdown(mu: float, steps: int) -> None:
+#: The settings timed: (mu, residual actions drawn from +-this part of the action box).
+SETTINGS = ((1.0, 0.0), (0.05, 0.0), (0.053, 1.0))
+
+
+def breakdown(mu: float, residual: float, steps: int) -> None:
     env = gym.make(LATEST_ENV_ID, friction=mu)
     walker: Any = env.unwrapped
     env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-residual, residual, (steps, 4))
     zero = np.zeros(env.action_space.shape)
     for _ in range(100):  # (past the start)
         env.step(zero)
-    saved, event_states = walker.get_state(), []
-    for _ in range(steps):  # (the periods with an event, to replay below)
+    saved, events = walker.get_state(), []
+    for action in actions:  # (the periods with an event, to replay below)
         state = walker.get_state()
-        *_, terminated, truncated, info = env.step(zero)
+        *_, terminated, truncated, info = env.step(action)
         if info["events"]:
-            event_states.append(state)
+            events.append((state, action))
         if terminated or truncated:
             env.reset()
     walker.set_state(saved)
     start = time.perf_counter()
-    for _ in range(steps):
-        *_, terminated, truncated, _ = env.step(zero)
+    for action in actions:
+        *_, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
     untimed = (time.perf_counter() - start) / steps * 1e6
+    setting = f"mu = {mu}" + (f", random residuals (+-{residual})" if residual else "")
     timers = Timers()
     timers.install()
     try:
         walker.set_state(saved)
-        for _ in range(steps):
-            *_, terminated, truncated, _ = env.step(zero)
+        for action in actions:
+            *_, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 env.reset()
-        _print(f"mu = {mu}, every step", timers, steps, untimed)
-        if event_states:
+        _print(f"{setting}, every step", timers, steps, untimed)
+        if events:
             timers.remove()
             start = time.perf_counter()
-            for state in event_states:
+            for state, action in events:
                 walker.set_state(state)
-                env.step(zero)
-            per_event = (time.perf_counter() - start) / len(event_states) * 1e6
+                env.step(action)
+            per_event = (time.perf_counter() - start) / len(events) * 1e6
             timers.install()
             timers.clear()
-            for state in event_states:
+            for state, action in events:
                 walker.set_state(state)
-                env.step(zero)
-            share = len(event_states) / steps
+                env.step(action)
+            share = len(events) / steps
             _print(
-                f"mu = {mu}, the {len(event_states)} periods with an event ({share:.1%} of them)",
+                f"{setting}, the {len(events)} periods with an event ({share:.1%} of them)",
                 timers,
-                len(event_states),
+                len(events),
                 per_event,
             )
     finally:
@@ -159,12 +167,12 @@ def breakdown(mu: float, steps: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3000, help="env steps per friction")
+    parser.add_argument("--steps", type=int, default=3000, help="env steps per setting")
     args = parser.parse_args()
     if args.steps < 1:
         parser.error("--steps must be at least 1")
-    for mu in (1.0, 0.05):
-        breakdown(mu, args.steps)
+    for mu, residual in SETTINGS:
+        breakdown(mu, residual, args.steps)
 
 
 if __name__ == "__main__":
