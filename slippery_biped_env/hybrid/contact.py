@@ -31,9 +31,14 @@ from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
-from numpy.linalg import LinAlgError, _umath_linalg
+from numpy.linalg import LinAlgError
 
 from slippery_biped_env.hybrid.domains import Domain
+
+try:  # numpy.linalg's LAPACK kernels themselves, the ones np.linalg.solve and det call
+    from numpy.linalg import _umath_linalg
+except ImportError:  # (a numpy that moved them: its public functions, the same numbers)
+    _umath_linalg = None  # type: ignore[assignment]
 
 __all__ = [
     "AffineDomainDynamics",
@@ -245,24 +250,34 @@ def contact_impulse(
     ``R = J_z``, ``P = Jt^T`` with ``Jt = J_z - sigma mu J_x`` (:func:`slipping_impact`). Returns
     ``(c, qd+, det(R D^-1 P))``; the determinant is the Painleve quantity of the impact.
     """
-    inv_p = _solve(_umath_linalg.solve, mass_matrix, directions)
+    inv_p = _solve(mass_matrix, directions)
     matrix = rows @ inv_p
-    determinant = float(_umath_linalg.det(matrix, signature="d->d"))  # (= np.linalg.det)
+    determinant = _det(matrix)
     if not determinant > 0:  # a singular or sign-reversed impact problem: no unique impulse
         return np.full(rows.shape[0], np.nan), np.full_like(qd_minus, np.nan), determinant
-    magnitudes = -_solve(_umath_linalg.solve1, matrix, rows @ qd_minus)
+    magnitudes = -_solve(matrix, rows @ qd_minus)
     return magnitudes, qd_minus + inv_p @ magnitudes, determinant
 
 
-def _solve(gufunc: Any, matrix: np.ndarray, right: np.ndarray) -> np.ndarray:
-    """``np.linalg.solve(matrix, right)`` for float arrays, the same LAPACK call under the same
+def _solve(matrix: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(matrix, right)`` for float arrays: the same LAPACK call under the same
     error state (a singular matrix raises :class:`LinAlgError`), without the wrapper's checks
     and conversions, which cost three times the solve on systems this small (an impact decision
     solves up to a dozen)."""
+    if _umath_linalg is None:
+        return np.linalg.solve(matrix, right)
+    gufunc = _umath_linalg.solve1 if right.ndim == 1 else _umath_linalg.solve  # (as numpy's)
     with np.errstate(
         call=_raise_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
     ):
         return gufunc(matrix, right, signature="dd->d")
+
+
+def _det(matrix: np.ndarray) -> float:
+    """``np.linalg.det(matrix)`` of a float matrix, without its wrapper (see :func:`_solve`)."""
+    if _umath_linalg is None:
+        return float(np.linalg.det(matrix))
+    return float(_umath_linalg.det(matrix, signature="d->d"))
 
 
 def _raise_singular(error: str, flag: int) -> None:

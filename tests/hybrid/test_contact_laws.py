@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from slippery_biped_env.dynamics import BipedDynamics
-from slippery_biped_env.hybrid import Domain, domain_dynamics, slipping_impact, sticking_impact
+from slippery_biped_env.hybrid import (
+    Domain,
+    contact,
+    domain_dynamics,
+    slipping_impact,
+    sticking_impact,
+)
 from slippery_biped_env.hybrid.contact import contact_impulse
 from tests.conftest import TEST_MODELS, random_states
 
@@ -138,10 +144,14 @@ def test_slipping_impact_lies_on_the_cone_and_never_adds_energy_when_consistent(
     assert consistent_cases > 20
 
 
-def test_contact_impulse_is_numpys_linear_algebra_bit_for_bit(biped):
-    """The impulse solves LAPACK through numpy.linalg's own kernels (without its wrapper): the
-    same numbers as ``np.linalg.solve`` and ``np.linalg.det``, to the last bit, for sticking and
+@pytest.mark.parametrize("kernels", ["numpy.linalg's own", "public functions (fallback)"])
+def test_contact_impulse_is_numpys_linear_algebra_bit_for_bit(biped, kernels, monkeypatch):
+    """The impulse solves LAPACK through numpy.linalg's own kernels (without its wrapper), or
+    through its public functions where a numpy has moved the kernels: the same numbers as
+    ``np.linalg.solve`` and ``np.linalg.det`` either way, to the last bit, for sticking and
     slipping feet alike."""
+    if kernels.startswith("public"):
+        monkeypatch.setattr(contact, "_umath_linalg", None)
     for q, qd in random_states(biped.n, 20, seed=8):
         terms = biped.evaluate(q, qd)
         left, right = terms.feet["left"].jacobian, terms.feet["right"].jacobian
