@@ -262,10 +262,7 @@ class AdvanceLoop:
         its outputs at the current state and input); second: the fault of the decision."""
         motion = self.motion
         kind = motion.domain.kind
-        observe = self.bindings.of(motion).observe
-        self.bindings.load(observe, motion, motion.x, 0.0)
-        observe.evaluate()
-        guards = observe.res.guards
+        guards = self.bindings.evaluate_observe(motion).res.guards
         if (guards[_INPUT_GUARD_MASKS[kind]] <= 0).any():
             return False, self.rules.resolve_contacts(stopped=None, always_log=False)
         self.stepper.guards = guards.copy()

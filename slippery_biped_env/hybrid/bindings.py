@@ -188,6 +188,15 @@ class CompiledBindings:
         current = motion.domain is Domain.DOUBLE and modes == contacts.modes
         arg.x_b[:] = contacts.boundaries if current else far
 
+    def evaluate_observe(self, motion: Motion) -> CompiledFunction:
+        """The current domain's ``observe`` function, evaluated at the current state under the
+        input held now: its outputs (``res``) hold until its next evaluation (read where only a
+        few are wanted, such as the guards after a transition or a new sample)."""
+        observe = self.of(motion).observe
+        self.load(observe, motion, motion.x, 0.0)
+        observe.evaluate()
+        return observe
+
     def observe(
         self,
         motion: Motion,

@@ -558,11 +558,7 @@ class TransitionRules:
 
     def refresh_guards(self) -> None:
         """The current domain's guard values, for the next integration call."""
-        motion, bindings = self.motion, self.bindings
-        observe = bindings.of(motion).observe
-        bindings.load(observe, motion, motion.x, 0.0)
-        observe.evaluate()
-        self.stepper.guards = observe.res.guards.copy()
+        self.stepper.guards = self.bindings.evaluate_observe(self.motion).res.guards.copy()
 
     def check_finite(self, observation: Observation) -> Fault | None:
         """A fault if torques, forces or accelerations are NaN or infinite."""
