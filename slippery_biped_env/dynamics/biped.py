@@ -78,13 +78,25 @@ class BipedDynamics:
 
     @cached_property
     def _numeric(self) -> CompiledFunction:
+        """Every term of :meth:`evaluate` in one flat output, each matrix row by row
+        (:attr:`_term_shapes` gives the shapes): one copy of it holds a state's terms, and the
+        terms are read-only views into that copy."""
         s = self.symbolic
         outputs = [s.D, s.H]
         for leg in self.leg_names:
             foot = s.feet[leg]
             outputs += [foot.position, foot.velocity, foot.jacobian, foot.jacobian_dot_qd]
         outputs += [s.com, s.kinetic_energy, s.potential_energy]
-        function = ca.Function(f"{self.mjmodel_name}_dynamics", [s.q, s.qd], outputs)
+        #: Each term's place in the flat output, and a matrix's shape (None for a vector).
+        self._term_shapes: list[tuple[slice, tuple[int, int] | None]] = []
+        start = 0
+        for term in outputs:
+            rows, columns = term.shape
+            shape = None if columns == 1 else (rows, columns)
+            self._term_shapes.append((slice(start, start + rows * columns), shape))
+            start += rows * columns
+        flat = ca.vertcat(*[ca.vec(term.T) for term in outputs])  # (vec is column by column)
+        function = ca.Function(f"{self.mjmodel_name}_dynamics", [s.q, s.qd], [flat])
         return CompiledFunction(function, compile=self._compile)
 
     @property
@@ -103,22 +115,24 @@ class BipedDynamics:
             return self._last[1]
         numeric = self._numeric
         if q.shape == qd.shape == numeric.inputs[0].shape:  # (the unchecked call: a third faster)
-            values = [value.copy() for value in numeric.evaluate_at(q, qd)]
+            flat = numeric.evaluate_at(q, qd)[0].copy()
         else:  # (the checked call: other shapes that fit, or an error that names the misfit)
-            values = list(numeric(q, qd))
-        for value in values:
-            value.flags.writeable = False
-        feet = {
-            leg: FootTerms(*values[2 + 4 * i : 6 + 4 * i]) for i, leg in enumerate(self.leg_names)
-        }
-        com, kinetic, potential = values[-3:]
+            flat = numeric(q, qd)[0]
+        # One copy, made read-only, and views into it: thirteen copies, each flagged, cost four
+        # times the evaluation, which the event path makes at every new state.
+        flat.flags.writeable = False
+        values = [
+            flat[place] if shape is None else flat[place].reshape(shape)
+            for place, shape in self._term_shapes
+        ]
+        left, right = self.leg_names
         terms = DynamicsTerms(
             mass_matrix=values[0],
             bias=values[1],
-            feet=feet,
-            com=com,
-            kinetic_energy=float(kinetic[0]),
-            potential_energy=float(potential[0]),
+            feet={left: FootTerms(*values[2:6]), right: FootTerms(*values[6:10])},
+            com=values[10],
+            kinetic_energy=float(flat[-2]),
+            potential_energy=float(flat[-1]),
         )
         self._last = (key, terms)
         return terms

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -114,6 +115,47 @@ def test_compiled_and_virtual_machine_agree(compile):
     position, _, jacobian, _ = reference["right_foot"](q, qd)
     np.testing.assert_allclose(terms.feet["right"].jacobian, jacobian.full(), atol=1e-15)
     np.testing.assert_allclose(terms.feet["right"].position, position.full().ravel(), atol=1e-15)
+
+
+def test_evaluate_gives_each_term_of_the_model_in_its_own_shape(amber):
+    """The terms come out of one flat compiled output, each matrix row by row, as views: each
+    equals its own expression (a transposed or shifted slice would not), has the expression's
+    shape, is laid out row by row as numpy's own arrays, and cannot be written."""
+    s = amber.symbolic
+    expressions = {"mass_matrix": s.D, "bias": s.H, "com": s.com}
+    reference = ca.Function("terms", [s.q, s.qd], list(expressions.values()))
+    feet = {
+        leg: ca.Function(
+            leg,
+            [s.q, s.qd],
+            [
+                s.feet[leg].position,
+                s.feet[leg].velocity,
+                s.feet[leg].jacobian,
+                s.feet[leg].jacobian_dot_qd,
+            ],
+        )
+        for leg in amber.leg_names
+    }
+    energies = ca.Function("energies", [s.q, s.qd], [s.kinetic_energy, s.potential_energy])
+    rng = np.random.default_rng(12)
+    for _ in range(5):
+        q, qd = rng.normal(size=amber.n), rng.normal(size=amber.n)
+        terms = amber.evaluate(q, qd)
+        got = [terms.mass_matrix, terms.bias, terms.com]
+        for leg in amber.leg_names:
+            got += list(terms.feet[leg])
+        want = [value.full() for value in reference(q, qd)]
+        for leg in amber.leg_names:
+            want += [value.full() for value in feet[leg](q, qd)]
+        for array, expected in zip(got, want, strict=True):
+            expected = expected.ravel() if expected.shape[1] == 1 else expected
+            assert array.shape == expected.shape
+            assert array.flags.c_contiguous and not array.flags.writeable
+            np.testing.assert_allclose(array, expected, rtol=1e-13, atol=1e-13)
+        kinetic, potential = (float(value) for value in energies(q, qd))
+        assert terms.kinetic_energy == pytest.approx(kinetic, rel=1e-13)
+        assert terms.potential_energy == pytest.approx(potential, rel=1e-13)
 
 
 def test_compiled_function_rejects_wrong_shapes(amber):
