@@ -38,6 +38,11 @@ class _ContactKind:
         self._kind = value.split("_")[0]
         self._sigma = {"slip_forward": 1, "slip_backward": -1}.get(value, 0)
 
+    #: Members are hashed by identity, as they compare: Enum's own hash is a Python method
+    #: (of the member's name), and the event path looks members and pairs of them up in
+    #: tables dozens of times per decision.
+    __hash__ = object.__hash__
+
     @property
     def kind(self) -> str:
         """``"stick"``, ``"slip"``, ``"flight"`` (or, for a domain, ``"double"``): the name the
