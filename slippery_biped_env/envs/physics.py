@@ -160,8 +160,15 @@ class WalkerPhysics:
         """The features now, and the task's outputs at them (the evaluation's own array, valid
         until the next evaluation)."""
         backend = self.backend
-        function = self._features[backend.stance_leg]
-        flat, task_values = function.evaluate_at(backend.q, backend.qd, self.gait_phase_range)
+        return self.evaluate_at(backend.stance_leg, backend.q, backend.qd)
+
+    def evaluate_at(
+        self, stance_leg: str, q: np.ndarray, qd: np.ndarray
+    ) -> tuple[Features, np.ndarray]:
+        """:meth:`evaluate` at a state the caller holds already, the backend's (stance leg, q,
+        qd) as its :class:`~.backend.Snapshot` gives them: an env step reads the state once."""
+        function = self._features[stance_leg]
+        flat, task_values = function.evaluate_at(q, qd, self.gait_phase_range)
         return self._features_of(flat.tolist()), task_values
 
     def _features_of(self, values: Any) -> Features:

@@ -593,8 +593,10 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         action = np.minimum(np.maximum(action, self._action_low), self._action_high)
         scale = self.residual_scale if self.action_mode == "residual" else self._torque_limit
         result = self._backend.advance(self.control_period, scale * action)
-        features, task_values = self._physics.evaluate()
         snapshot = self._backend.snapshot()
+        features, task_values = self._physics.evaluate_at(
+            snapshot.stance_leg, snapshot.q, snapshot.qd
+        )
         if self._estimator is not None:
             for impact in result.impacts:  # (what the period's velocity jumps say, first)
                 self._estimator.update_impact(*impact)

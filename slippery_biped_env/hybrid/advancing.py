@@ -22,7 +22,6 @@ from slippery_biped_env.hybrid.decisions import GROUND_TOL
 from slippery_biped_env.hybrid.domains import Domain, FootMode, edge_name
 from slippery_biped_env.hybrid.events import AdvanceResult, Fault, SlideSample
 from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot, slide_speed
-from slippery_biped_env.hybrid.integrator import ACCOUNTS
 from slippery_biped_env.hybrid.recording import TrajectoryRecorder
 from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS, ChainRun
 from slippery_biped_env.hybrid.stepping import reached
@@ -80,7 +79,7 @@ class AdvanceLoop:
         the input ``held``: through the events to the end (or to a fault), and what it did."""
         motion, n = self.motion, self.motion.n
         motion.observed = None
-        start_time, start_accounts = motion.time, motion.x[2 * n :].tolist()
+        start_time, start_accounts = motion.time, motion.x[2 * n :].copy()
         start_loss = motion.impact_loss
         end_time = motion.time + duration
         # A new advance: its budget of integration calls starts again, and so does the search
@@ -94,16 +93,13 @@ class AdvanceLoop:
             fault = self.run_sampled(end_time, duration, held)
         if fault is None:
             motion.time = end_time  # absorb round-off of the substep sums
-        # (floats: the same subtractions as numpy's, without two small-array operations)
-        accounts = zip(motion.x[2 * n :].tolist(), start_accounts, strict=True)
-        delta = [end - start for end, start in accounts]
-        return AdvanceResult(
-            events=self.log_book.take_pending(),
-            duration=motion.time - start_time,
-            impact_loss=motion.impact_loss - start_loss,
-            fault=motion.fault,
-            fastest_slide=self.fastest_slide,
-            **dict(zip(ACCOUNTS, delta, strict=True)),
+        return AdvanceResult.of_accounts(
+            self.log_book.take_pending(),
+            motion.time - start_time,
+            (motion.x[2 * n :] - start_accounts).tolist(),
+            motion.impact_loss - start_loss,
+            motion.fault,
+            self.fastest_slide,
         )
 
     def run_until(

@@ -142,3 +142,19 @@ class AdvanceResult:
     fault: Fault | None = None
     #: Where a foot slid fastest in this advance (None: none slid, or slides are not tracked).
     fastest_slide: SlideSample | None = None
+
+    @classmethod
+    def of_accounts(
+        cls,
+        events: list[Event],
+        duration: float,
+        accounts: list[float],
+        impact_loss: float,
+        fault: Fault | None,
+        fastest_slide: SlideSample | None,
+    ) -> AdvanceResult:
+        """The result with ``accounts``, the changes of the running integrals in the state's
+        order (:data:`.integrator.ACCOUNTS`: the fields from ``motor_work`` to
+        ``torque_squared``, in that order). Built positionally: once every control period,
+        keywords unpacked from a dict cost as much as the rest of the result again."""
+        return cls(events, duration, *accounts, impact_loss, fault, fastest_slide)  # type: ignore[arg-type, call-arg]

@@ -174,3 +174,24 @@ def test_a_slide_that_cannot_be_seen_to_start_is_settled_not_a_zeno_fault(monkey
     _, _, terminated, _, info = env.step(np.zeros(4))
     assert terminated and info["termination_reason"] == "zeno"
     env.close()
+
+
+def test_an_advance_reports_each_account_as_the_change_of_its_total(amber, slippery):
+    """Each running integral an advance reports is its own total's change over the advance,
+    bit for bit (the result is built positionally from the state's accounts: a misordering
+    would hand one account's change to another), across slides and touchdowns on ice."""
+    sim = _walking(amber, slippery, SampleClock(1e-3), mu=0.12)
+    rng = np.random.default_rng(5)
+    accounts = ("motor_work", "positive_work", "friction_work", "slip_distance", "torque_squared")
+    differing = set()
+    for _ in range(60):
+        before = sim.totals
+        result = sim.advance(0.01, rng.uniform(-3.0, 3.0, 4))
+        after = sim.totals
+        for name in accounts:
+            assert getattr(result, name) == after[name] - before[name], name
+        assert result.impact_loss == after["impact_loss"] - before["impact_loss"]
+        differing.add(len({getattr(result, name) for name in accounts}))
+        if result.fault is not None:
+            break
+    assert max(differing) == len(accounts)  # (the accounts told apart: all five differ)
