@@ -207,9 +207,9 @@ class SampleChains:
         arg.tol[0] = tolerance
         arg.time[0], arg.end_time[0], arg.next_sample[0] = time, end_time, next_sample_s
         arg.step_length[0] = step_length
-        arg.reference[:] = reference
-        arg.residual[:] = residual
-        arg.reference_p[:] = self._reference.parameters
+        arg.reference[...] = reference
+        arg.residual[...] = residual
+        arg.reference_p[...] = self._reference.parameters
         mode, sigma = reference_mode
         arg.reference_mu[0], arg.reference_sigma[0] = mu, sigma
         arg.reference_mode[0] = STANCE_MODES[mode]

@@ -251,7 +251,7 @@ class TransitionRules:
             float(friction.mu_at(friction.just_ahead(foot.position[0], mode_of(v).slip_direction)))
             for foot, v in zip(feet, velocity, strict=True)
         )
-        motion.contacts.mu[:] = mu
+        motion.contacts.mu[...] = mu
         observation = self.bindings.observe(
             motion, Domain.STICK if on_ground[0] else Domain.FLIGHT, motion.held
         )
@@ -381,7 +381,7 @@ class TransitionRules:
         motion.impact_loss += state_before.kinetic_energy - self.kinetic_energy()
         motion.impacts += 1
         self.relabel(landing_leg)
-        motion.contacts.mu[:] = (mu_landing, mu_other)
+        motion.contacts.mu[...] = (mu_landing, mu_other)
         landing_mode, other_mode = outcome.modes
         clock = self.sample_clock
         # The first sample of the step, before the new stance foot's mode is decided under it:
