@@ -4,11 +4,12 @@ does not move.
 Wall-clock ratios on a shared machine swing by 20-30 % from one run to the next
 (``bench_env.py`` says so beside its figures), which hides any change smaller than that. The
 number of instructions a step executes does not depend on the machine's load: two runs of the
-same code agree to a few hundredths of a percent (Python's hash seed varies). So a change to the simulator's or the
-env's Python can be compared with the code before it, exactly, by counting instead of timing:
-``--trees OLD NEW`` runs each setting in both checkouts and prints the ratio. An instruction is
-not a fixed time (a division takes longer than an addition, and a cache miss longer still), so a
-count is the A/B of small changes, not a speed to report: report ``bench_env.py``'s ratios.
+same code agree to a few hundredths of a percent (Python's hash seed varies). So a change to the
+simulator's or the env's Python can be compared with the code before it by counting instead of
+timing: ``--trees OLD NEW`` runs each setting in both checkouts and prints the ratio. An
+instruction is not a fixed time (a division takes longer than an addition, and a cache miss longer
+still), so a count is the A/B of small changes, not a speed to report: report ``bench_env.py``'s
+ratios.
 
 Each setting runs in its own process under ``valgrind --tool=callgrind`` with counting off; the
 process makes its env, steps it ``WARM_UP_STEPS`` times (the compile cache loaded, the episode
