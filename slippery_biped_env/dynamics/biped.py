@@ -77,26 +77,34 @@ class BipedDynamics:
         return self.tree.torque_limits
 
     @cached_property
-    def _numeric(self) -> CompiledFunction:
-        """Every term of :meth:`evaluate` in one flat output, each matrix row by row
-        (:attr:`_term_shapes` gives the shapes): one copy of it holds a state's terms, and the
-        terms are read-only views into that copy."""
+    def _terms(self) -> list[ca.SX]:
+        """The symbolic terms of :meth:`evaluate`, in the order of its flat output."""
         s = self.symbolic
-        outputs = [s.D, s.H]
+        terms = [s.D, s.H]
         for leg in self.leg_names:
             foot = s.feet[leg]
-            outputs += [foot.position, foot.velocity, foot.jacobian, foot.jacobian_dot_qd]
-        outputs += [s.com, s.kinetic_energy, s.potential_energy]
-        #: Each term's place in the flat output, and a matrix's shape (None for a vector).
-        self._term_shapes: list[tuple[slice, tuple[int, int] | None]] = []
-        start = 0
-        for term in outputs:
+            terms += [foot.position, foot.velocity, foot.jacobian, foot.jacobian_dot_qd]
+        return [*terms, s.com, s.kinetic_energy, s.potential_energy]
+
+    @cached_property
+    def _term_shapes(self) -> list[tuple[slice, tuple[int, int] | None]]:
+        """Each term's place in the flat output, and a matrix's shape (None for a vector)."""
+        places, start = [], 0
+        for term in self._terms:
             rows, columns = term.shape
             shape = None if columns == 1 else (rows, columns)
-            self._term_shapes.append((slice(start, start + rows * columns), shape))
+            places.append((slice(start, start + rows * columns), shape))
             start += rows * columns
-        flat = ca.vertcat(*[ca.vec(term.T) for term in outputs])  # (vec is column by column)
-        function = ca.Function(f"{self.mjmodel_name}_dynamics", [s.q, s.qd], [flat])
+        return places
+
+    @cached_property
+    def _numeric(self) -> CompiledFunction:
+        """Every term of :meth:`evaluate` in one flat output, each matrix row by row: one copy
+        of it holds a state's terms, and the terms are read-only views into that copy."""
+        flat = ca.vertcat(*[ca.vec(term.T) for term in self._terms])  # (vec: column by column)
+        function = ca.Function(
+            f"{self.mjmodel_name}_dynamics", [self.symbolic.q, self.symbolic.qd], [flat]
+        )
         return CompiledFunction(function, compile=self._compile)
 
     @property
