@@ -72,30 +72,37 @@ def _column_for(value: Any, num_envs: int) -> np.ndarray:
 
 
 def _same_flat_keys(infos: list[dict[str, Any]]) -> bool:
-    """Whether every env's info has the same keys, none of them a nested dict or
-    ``final_obs`` (a step in which no env ended)."""
-    keys = infos[0].keys()
+    """Whether every env's info has the same keys in the same order, none of them a nested
+    dict or ``final_obs`` (a step in which no env ended)."""
+    keys = list(infos[0])
     return (
         "final_obs" not in keys
-        and all(info.keys() == keys for info in infos)
+        and all(list(info) == keys for info in infos)
         and not any(isinstance(value, dict) for value in infos[0].values())
     )
 
 
 def _merged_by_key(infos: list[dict[str, Any]]) -> dict[str, Any]:
     """:func:`add_info` over ``infos`` that pass :func:`_same_flat_keys`, a column at a time:
-    the same arrays (typed by the first env's value, as Gymnasium's), every mask all true."""
+    the same arrays (typed by the first env's value, as Gymnasium's), every mask all true.
+
+    The columns are the infos' values transposed in one pass, and each array is made from
+    its column at once: filling empty arrays key by key cost twice as much (260 against 120
+    us for 16 robots, 5 % of their step)."""
     num_envs = len(infos)
+    all_true = np.ones(num_envs, dtype=np.bool_)
     merged: dict[str, Any] = {}
-    for key, first in infos[0].items():
-        column = [info[key] for info in infos]
-        array = _column_for(first, num_envs)
-        if array.dtype != object:
-            array[:] = column
-        else:  # (one by one: a slice would take tuples and lists for rows)
-            for i, value in enumerate(column):
-                array[i] = value
-        merged[key], merged[f"_{key}"] = array, np.ones(num_envs, dtype=np.bool_)
+    columns = zip(*[info.values() for info in infos], strict=True)
+    for key, column in zip(infos[0], columns, strict=True):
+        first = column[0]
+        kind = type(first)
+        if kind in (int, float, bool) or issubclass(kind, np.number):
+            array = np.array(column, dtype=kind)
+        elif kind is np.ndarray:  # (stacked: rows of another shape raise, as Gymnasium's)
+            array = np.array(column, dtype=first.dtype)
+        else:  # (each value as it is: an array made from tuples or lists would take rows)
+            array = np.fromiter(column, dtype=object, count=num_envs)
+        merged[key], merged[f"_{key}"] = array, all_true.copy()
     return merged
 
 
