@@ -1,15 +1,19 @@
 """Where one ``SlipperyBiped-v2`` step goes: inclusive wall time per step of its main parts.
 
-Times the env's own steps in three settings: dry ground and ice with a zero residual, and ice
-with random residuals. The last draws them uniformly from the whole action box, as an untrained
-policy acts: the legs touch down often and the feet's modes are decided again and again, the
-event path that dominates training on slippery ground. A timer goes around each part listed in
-:data:`PARTS`: the physics backend's advance and snapshot, the features' call, the info, the
-observation and the reward, and inside the advance the sample chain's compiled call and the
-transitions at events. Times are inclusive, so nested parts overlap: the chain's call is inside
-the advance. Every timer adds a fraction of a microsecond, so the parts' sum runs a little over
-the untimed step, which is printed beside it. The parts are timed inside the step, where each
-costs more than in a loop of its own (a loop of its own keeps its code and data in the caches).
+Times the env's own steps in four settings: dry ground and ice with a zero residual; ice with
+random residuals, drawn uniformly from the whole action box (the legs touch down often and the
+feet's modes are decided again and again: the event path at its most frequent); and the setting
+``benchmarks/bench_train.py`` trains in, friction drawn per episode from [0.05, 1] and residuals
+drawn as residual PPO's initial policy draws them (a zero mean, its initial standard deviation,
+clipped to the box), whose cost per step bounds that benchmark's ratio.
+
+A timer goes around each part listed in :data:`PARTS`: the physics backend's advance and
+snapshot, the features' call, the info, the observation and the reward, and inside the advance
+the sample chain's compiled call and the transitions at events. Times are inclusive, so nested
+parts overlap: the chain's call is inside the advance. Every timer adds a fraction of a
+microsecond, so the parts' sum runs a little over the untimed step, which is printed beside it.
+The parts are timed inside the step, where each costs more than in a loop of its own (a loop of
+its own keeps its code and data in the caches).
 
 A second table per setting replays the periods that held an event (from their saved states,
 ``get_state`` / ``set_state``, with their actions) and gives what such a period costs, and in
@@ -25,12 +29,13 @@ import collections
 import functools
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.agents.builders import hyperparameters
 from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
@@ -50,7 +55,7 @@ PARTS: tuple[tuple[str, Any, str], ...] = (
     ("      impact decision", transitions, "choose_impact"),
     ("      contact decision", transitions.TransitionRules, "resolve_contacts"),
     ("    new-input mode checks", advancing.AdvanceLoop, "settle_contacts"),
-    ("  features and task values", WalkerPhysics, "evaluate"),
+    ("  features and task values", WalkerPhysics, "evaluate_at"),
     ("  snapshot", HybridBackend, "snapshot"),
     ("  info", SlipperyBipedEnv, "_info"),
     ("  observation", SlipperyBipedEnv, "_observation"),
@@ -104,15 +109,42 @@ def _print(title: str, timers: Timers, count: int, untimed_us: float) -> None:
             print(f"  {label:32s} {per:8.1f} us  ({timers.calls[label] / count:.2f} calls)")
 
 
-#: The settings timed: (mu, residual actions drawn from +-this part of the action box).
-SETTINGS = ((1.0, 0.0), (0.05, 0.0), (0.053, 1.0))
+class Setting(NamedTuple):
+    """One setting timed: its label, the env's friction and the residual actions' draw."""
+
+    label: str
+    friction: float | tuple[float, float]
+    draw: Callable[[np.random.Generator, int], np.ndarray]  # (generator, steps) -> actions
 
 
-def breakdown(mu: float, residual: float, steps: int) -> None:
-    env = gym.make(LATEST_ENV_ID, friction=mu)
+def _uniform(half_width: float) -> Callable[[np.random.Generator, int], np.ndarray]:
+    return lambda rng, steps: rng.uniform(-half_width, half_width, (steps, 4))
+
+
+def _initial_policy(rng: np.random.Generator, steps: int) -> np.ndarray:
+    """Residual PPO's actions before any update: zero mean, its initial standard deviation."""
+    std = np.exp(hyperparameters(TRAINED_AGENT)["policy_kwargs"]["log_std_init"])
+    return np.clip(rng.normal(0.0, std, (steps, 4)), -1.0, 1.0)
+
+
+#: The agent whose training setting is timed (as ``benchmarks/bench_train.py``).
+TRAINED_AGENT = "residual-ppo"
+#: The settings timed.
+SETTINGS = (
+    Setting("mu = 1.0", 1.0, _uniform(0.0)),
+    Setting("mu = 0.05", 0.05, _uniform(0.0)),
+    Setting("mu = 0.053, random residuals (+-1.0)", 0.053, _uniform(1.0)),
+    Setting(
+        "training: mu from [0.05, 1], residual PPO's initial policy", (0.05, 1.0), _initial_policy
+    ),
+)
+
+
+def breakdown(setting: Setting, steps: int) -> None:
+    env = gym.make(LATEST_ENV_ID, friction=setting.friction)
     walker: Any = env.unwrapped
     env.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-residual, residual, (steps, 4))
+    actions = setting.draw(np.random.default_rng(0), steps)
     zero = np.zeros(env.action_space.shape)
     for _ in range(100):  # (past the start)
         env.step(zero)
@@ -131,7 +163,6 @@ def breakdown(mu: float, residual: float, steps: int) -> None:
         if terminated or truncated:
             env.reset()
     untimed = (time.perf_counter() - start) / steps * 1e6
-    setting = f"mu = {mu}" + (f", random residuals (+-{residual})" if residual else "")
     timers = Timers()
     timers.install()
     try:
@@ -140,7 +171,7 @@ def breakdown(mu: float, residual: float, steps: int) -> None:
             *_, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 env.reset()
-        _print(f"{setting}, every step", timers, steps, untimed)
+        _print(f"{setting.label}, every step", timers, steps, untimed)
         if events:
             timers.remove()
             start = time.perf_counter()
@@ -155,7 +186,7 @@ def breakdown(mu: float, residual: float, steps: int) -> None:
                 env.step(action)
             share = len(events) / steps
             _print(
-                f"{setting}, the {len(events)} periods with an event ({share:.1%} of them)",
+                f"{setting.label}, the {len(events)} periods with an event ({share:.1%} of them)",
                 timers,
                 len(events),
                 per_event,
@@ -171,8 +202,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.steps < 1:
         parser.error("--steps must be at least 1")
-    for mu, residual in SETTINGS:
-        breakdown(mu, residual, args.steps)
+    for setting in SETTINGS:
+        breakdown(setting, args.steps)
 
 
 if __name__ == "__main__":
