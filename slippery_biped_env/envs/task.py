@@ -131,6 +131,8 @@ class WalkingTask:
     @staticmethod
     def fall_reason(tests: list[float]) -> str | None:
         """The first of :data:`FALL_REASONS` whose test in :meth:`outputs` holds, if one does."""
+        if not any(tests):  # (every step but an episode's last: one C call)
+            return None
         for reason, test in zip(FALL_REASONS, tests, strict=True):
             if test:
                 return reason

@@ -220,19 +220,19 @@ class SampleChains:
             return None
         fastest = float(res.slide_speed[0])
         slid = fastest > 0.0  # (else the slide's sample is not meaningful: not copied)
-        return ChainRun(
-            intervals=intervals,
-            state=res.x_after.copy(),
-            time=float(res.time_after[0]),
-            guards=res.guards_after.copy(),
-            step_length=float(res.step_length_after[0]),
-            reference=res.reference_after.copy(),
-            next_sample_s=float(res.next_sample_after[0]),
-            observed=chain,
-            slide_speed=fastest,
-            slide_time=float(res.slide_time[0]),
-            slide_state=res.slide_x.copy() if slid else None,
-            slide_held=res.slide_held.copy() if slid else None,
+        return ChainRun(  # (positionally: keywords cost as much again, once per period)
+            intervals,
+            res.x_after.copy(),
+            float(res.time_after[0]),
+            res.guards_after.copy(),
+            float(res.step_length_after[0]),
+            res.reference_after.copy(),
+            float(res.next_sample_after[0]),
+            chain,
+            fastest,
+            float(res.slide_time[0]),
+            res.slide_x.copy() if slid else None,
+            res.slide_held.copy() if slid else None,
         )
 
 
