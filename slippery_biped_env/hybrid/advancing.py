@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.hybrid.bindings import reference_mode
 from slippery_biped_env.hybrid.decisions import GROUND_TOL
 from slippery_biped_env.hybrid.domains import Domain, FootMode, edge_name
 from slippery_biped_env.hybrid.events import AdvanceResult, Fault, SlideSample
 from slippery_biped_env.hybrid.guards import GUARDS, Guard, GuardSlot, slide_speed
 from slippery_biped_env.hybrid.recording import TrajectoryRecorder
-from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS, ChainRun
+from slippery_biped_env.hybrid.sample_chain import CHAIN_KINDS
 from slippery_biped_env.hybrid.stepping import reached
 from slippery_biped_env.hybrid.transitions import TransitionRules
 from slippery_biped_env.hybrid.validation import all_finite
@@ -144,7 +145,7 @@ class AdvanceLoop:
             # settling would (the guards under the new input), so it runs before settling.
             if (run := self.run_chain(end_time)) is not None:
                 if reached(motion.time, end_time):
-                    chain = run.observed
+                    chain = run
                     break
                 if (fault := rules.sample(motion.foot_modes[0])) is not None:
                     return fault  # (it stopped at a sample instant)
@@ -176,10 +177,11 @@ class AdvanceLoop:
         motion.observed = chain  # (its outputs are the observation at this state, under this input)
         return None
 
-    def run_chain(self, end_time: float) -> ChainRun | None:
+    def run_chain(self, end_time: float) -> CompiledFunction | None:
         """The event-free sample intervals ahead in one compiled call (:mod:`.sample_chain`),
-        taken over; None if it took none (an event, or a state the chain does not cover, is
-        next)."""
+        taken over; the chain (its outputs named as ``observe``'s hold the observation at the
+        state it left, under the input held there, until it is evaluated again), or None if it
+        took none (an event, or a state the chain does not cover, is next)."""
         motion, chains = self.motion, self.bindings.chains
         if (
             chains is None
@@ -189,7 +191,7 @@ class AdvanceLoop:
         ):
             return None
         residual = motion.held_per_motor[self.bindings.actuator_order(motion.stance)]
-        run = chains.run(
+        chain = chains.run(
             (motion.stance, motion.domain.kind),
             self._load,
             state=motion.x,
@@ -203,17 +205,23 @@ class AdvanceLoop:
             mu=motion.mu,
             reference_mode=reference_mode(motion.foot_modes[0]),
         )
-        if run is None:
+        if chain is None:
             return None
-        motion.x, motion.time = run.state, run.time
-        self.interval_counts["chain"] += run.intervals
-        self.stepper.guards, self.stepper.step_length = run.guards, run.step_length
-        motion.reference_sample, motion.next_sample_s = run.reference, run.next_sample_s
-        motion.held = run.reference + residual
-        if self.track_slides and run.slide_speed > self._fastest_speed:
-            assert run.slide_state is not None and run.slide_held is not None
-            self._keep_slide(run.slide_time, run.slide_speed, run.slide_state, run.slide_held)
-        return run
+        res, stepper = chain.res, self.stepper
+        motion.x, motion.time = res.x_after.copy(), float(res.time_after[0])
+        self.interval_counts["chain"] += int(res.intervals[0])
+        stepper.guards = res.guards_after.copy()
+        stepper.step_length = float(res.step_length_after[0])
+        motion.reference_sample = reference = res.reference_after.copy()
+        motion.next_sample_s = float(res.next_sample_after[0])
+        motion.held = reference + residual
+        if self.track_slides:
+            # (a speed above the fastest so far is above 0: a foot slid, and the slide's
+            # outputs hold its sample; _keep_slide copies what it keeps)
+            speed = float(res.slide_speed[0])
+            if speed > self._fastest_speed:
+                self._keep_slide(float(res.slide_time[0]), speed, res.slide_x, res.slide_held)
+        return chain
 
     def track_slide(self) -> None:
         """Keep the current state, the end of a held-input interval (a sample instant, an impact

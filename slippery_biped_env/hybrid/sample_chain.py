@@ -52,8 +52,6 @@ left to the Python loop.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import casadi as ca
 import numpy as np
 
@@ -69,7 +67,7 @@ from slippery_biped_env.hybrid.stepping import (
     takes_single_step,
 )
 
-__all__ = ["CHAIN_KINDS", "ChainRun", "SampleChains"]
+__all__ = ["CHAIN_KINDS", "SampleChains"]
 
 #: The domain kinds that have chains.
 CHAIN_KINDS = ("stick", "slip", "double")
@@ -102,35 +100,6 @@ _CHAIN_OUTPUTS = (
     "slide_x",
     "slide_held",
 )
-
-
-class ChainRun(NamedTuple):
-    """What a kept prefix of a chain leaves; the simulator takes these values over (a named
-    tuple: one is made per control period).
-
-    ``intervals`` kept (at least one); ``state``, ``time``, the ``guards`` at that state under
-    the input held there, and the stepper's ``step_length`` after them; the reference torque of
-    the last sample (stance order, N m; the one held before if no sample was kept) and when the
-    next sample is due.
-    """
-
-    intervals: int
-    state: np.ndarray
-    time: float
-    guards: np.ndarray
-    step_length: float
-    reference: np.ndarray
-    next_sample_s: float
-    #: The chain, whose outputs named as ``observe``'s hold the observation at ``state`` under
-    #: the input held there, until it is evaluated again.
-    observed: CompiledFunction
-    #: Of the kept intervals' ends, the one at which a foot slid fastest (:func:`.slide_speed`):
-    #: its speed (m/s; 0 if no foot slid, and then the others are not meaningful), its time,
-    #: state and the input held up to it.
-    slide_speed: float = 0.0
-    slide_time: float = 0.0
-    slide_state: np.ndarray | None = None
-    slide_held: np.ndarray | None = None
 
 
 class SampleChains:
@@ -191,15 +160,19 @@ class SampleChains:
         residual: np.ndarray,
         mu: float,
         reference_mode: tuple[str, float],
-    ) -> ChainRun | None:
-        """The longest event-free prefix of the intervals from ``time`` towards ``end_time``.
+    ) -> CompiledFunction | None:
+        """The longest event-free prefix of the intervals from ``time`` towards ``end_time``:
+        the chain, evaluated, whose outputs (``res``, named as in the module docstring) hold
+        what the kept intervals leave until its next evaluation. The caller takes them over at
+        once (read there, rather than copied into a result of their own: that cost as much as
+        reading them, once per control period). ``None``: not even the first interval is free
+        of events.
 
         ``load_inputs`` fills the domain's inputs (the held input of the first interval among
         them) as for its ``step``. ``reference`` is the torque of the sample held now and
         ``residual`` the caller's held input, both in stance order; every new sample adds
         ``residual`` to a reference that sees ``mu`` and the stance foot's ``reference_mode``
-        (its name and sigma, as :class:`ReferenceTorque` takes them). ``None``: not even the
-        first interval is free of events.
+        (its name and sigma, as :class:`ReferenceTorque` takes them).
         """
         chain = self._chains[key]
         arg = chain.arg
@@ -214,26 +187,7 @@ class SampleChains:
         arg.reference_mu[0], arg.reference_sigma[0] = mu, sigma
         arg.reference_mode[0] = STANCE_MODES[mode]
         chain.evaluate()
-        res = chain.res
-        intervals = int(res.intervals[0])
-        if intervals == 0:
-            return None
-        fastest = float(res.slide_speed[0])
-        slid = fastest > 0.0  # (else the slide's sample is not meaningful: not copied)
-        return ChainRun(  # (positionally: keywords cost as much again, once per period)
-            intervals,
-            res.x_after.copy(),
-            float(res.time_after[0]),
-            res.guards_after.copy(),
-            float(res.step_length_after[0]),
-            res.reference_after.copy(),
-            float(res.next_sample_after[0]),
-            chain,
-            fastest,
-            float(res.slide_time[0]),
-            res.slide_x.copy() if slid else None,
-            res.slide_held.copy() if slid else None,
-        )
+        return chain if chain.res.intervals[0] else None
 
 
 def _positive_and_finite(values: ca.MX) -> ca.MX:
