@@ -14,10 +14,12 @@ ratios.
 Each setting runs in its own process under ``valgrind --tool=callgrind`` with counting off; the
 process makes its env, steps it ``WARM_UP_STEPS`` times (the compile cache loaded, the episode
 under way), switches counting on (``callgrind_control``), takes ``--steps`` steps with the
-setting's actions and switches counting off. The settings are those of ``step_breakdown.py``:
-dry ground and ice with a zero residual, and ice with residuals drawn from the whole action box,
-the event path an untrained policy drives. Valgrind runs the code about fifty times slower than
-the processor, so a run of the three settings at 300 steps takes about two minutes a checkout.
+setting's actions and switches counting off. The settings are the first three of
+``step_breakdown.py``: dry ground and ice with a zero residual, and ice with residuals drawn from
+the whole action box, the event path at its most frequent. (Its fourth, the training setting,
+draws residual PPO's initial policy, whose import of torch would take minutes under Valgrind.)
+Valgrind runs the code about fifty times slower than the processor, so a run of the three
+settings at 300 steps takes about two minutes a checkout.
 
 Needs Valgrind (``apt install valgrind``): a development tool, not a dependency of the package.
 
