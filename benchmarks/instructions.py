@@ -14,12 +14,12 @@ ratios.
 Each setting runs in its own process under ``valgrind --tool=callgrind`` with counting off; the
 process makes its env, steps it ``WARM_UP_STEPS`` times (the compile cache loaded, the episode
 under way), switches counting on (``callgrind_control``), takes ``--steps`` steps with the
-setting's actions and switches counting off. The settings are the first three of
-``step_breakdown.py``: dry ground and ice with a zero residual, and ice with residuals drawn from
-the whole action box, the event path at its most frequent. (Its fourth, the training setting,
-draws residual PPO's initial policy, whose import of torch would take minutes under Valgrind.)
-Valgrind runs the code about fifty times slower than the processor, so a run of the three
-settings at 300 steps takes about two minutes a checkout.
+setting's actions and switches counting off. The settings are ``step_breakdown.py``'s: dry
+ground and ice with a zero residual, ice with residuals drawn from the whole action box (the
+event path at its most frequent), and the training setting of ``bench_train.py``. Valgrind runs
+the code about fifty times slower than the processor, so a run of the four settings at 300 steps
+takes about four minutes a checkout (the training setting's draw imports torch, half a minute
+under Valgrind).
 
 Needs Valgrind (``apt install valgrind``): a development tool, not a dependency of the package.
 
@@ -37,28 +37,26 @@ import sys
 import tempfile
 from pathlib import Path
 
-#: (label, friction, residual amplitude as a fraction of the action box).
-SETTINGS = (
-    ("mu = 1.0, zero residual", 1.0, 0.0),
-    ("mu = 0.05, zero residual", 0.05, 0.0),
-    ("mu = 0.053, random residuals", 0.053, 1.0),
-)
+from step_breakdown import SETTINGS  # (this folder's: the settings timed there)
+
 #: Steps before counting starts.
 WARM_UP_STEPS = 50
 _COLLECTED = re.compile(r"Collected\s*:\s*(\d+)")
 
 
-def child(friction: float, amplitude: float, steps: int) -> None:
-    """The counted process: warm up, count ``steps`` env steps, stop counting."""
+def child(setting: int, steps: int) -> None:
+    """The counted process: warm up, count ``steps`` env steps of ``SETTINGS[setting]``, stop
+    counting."""
     import gymnasium as gym
     import numpy as np
 
     import slippery_biped_env  # noqa: F401  (registers the envs)
     from slippery_biped_env.envs import LATEST_ENV_ID
 
-    env = gym.make(LATEST_ENV_ID, friction=friction)
+    chosen = SETTINGS[setting]
+    env = gym.make(LATEST_ENV_ID, friction=chosen.friction)
     env.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-1, 1, (WARM_UP_STEPS + steps, 4)) * amplitude
+    actions = chosen.draw(np.random.default_rng(0), WARM_UP_STEPS + steps)
 
     def run(indices: range) -> None:
         for i in indices:
@@ -78,7 +76,7 @@ def _instrument(state: str) -> None:
     )
 
 
-def count(tree: Path, friction: float, amplitude: float, steps: int) -> float:
+def count(tree: Path, setting: int, steps: int) -> float:
     """Instructions per step of one setting, with ``tree`` first on the import path."""
     with tempfile.TemporaryDirectory() as scratch:
         command = [
@@ -89,8 +87,7 @@ def count(tree: Path, friction: float, amplitude: float, steps: int) -> float:
             sys.executable,
             __file__,
             "--child",
-            str(friction),
-            str(amplitude),
+            str(setting),
             str(steps),
         ]
         environment = {**os.environ, "PYTHONPATH": str(tree)}
@@ -110,10 +107,10 @@ def main() -> None:
         default=[Path(__file__).resolve().parents[1]],
         help="checkouts to count in (the first is the base of the ratios)",
     )
-    parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    parser.add_argument("--child", nargs=2, type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(float(args.child[0]), float(args.child[1]), int(args.child[2]))
+        child(*args.child)
         return
     if args.steps < 1:
         parser.error("--steps must be at least 1")
@@ -123,11 +120,11 @@ def main() -> None:
     print(f"thousand instructions per step ({args.steps} steps after {WARM_UP_STEPS})")
     print("| setting | " + " | ".join(str(tree) for tree in trees) + " |")
     print("|---|" + "---|" * len(trees))
-    for label, friction, amplitude in SETTINGS:
-        counts = [count(tree, friction, amplitude, args.steps) for tree in trees]
+    for index, setting in enumerate(SETTINGS):
+        counts = [count(tree, index, args.steps) for tree in trees]
         cells = [f"{counts[0] / 1e3:.1f}"]
         cells += [f"{value / 1e3:.1f} ({value / counts[0]:.3f})" for value in counts[1:]]
-        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
+        print(f"| {setting.label} | " + " | ".join(cells) + " |", flush=True)
 
 
 if __name__ == "__main__":

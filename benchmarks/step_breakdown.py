@@ -35,7 +35,6 @@ import gymnasium as gym
 import numpy as np
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
-from slippery_biped_env.agents.builders import hyperparameters
 from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
@@ -123,6 +122,8 @@ def _uniform(half_width: float) -> Callable[[np.random.Generator, int], np.ndarr
 
 def _initial_policy(rng: np.random.Generator, steps: int) -> np.ndarray:
     """Residual PPO's actions before any update: zero mean, its initial standard deviation."""
+    from slippery_biped_env.agents.builders import hyperparameters  # (imports torch: only here)
+
     std = np.exp(hyperparameters(TRAINED_AGENT)["policy_kwargs"]["log_std_init"])
     return np.clip(rng.normal(0.0, std, (steps, 4)), -1.0, 1.0)
 
