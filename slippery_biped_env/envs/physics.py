@@ -99,8 +99,8 @@ class WalkerPhysics:
             raise ValueError("the walking task needs a 'torso_top' site on the torso")
         top_body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.site_bodyid[top])
         top_offset = (float(model.site_pos[top][0]), float(model.site_pos[top][2]))
-        #: Per feature field, in order: its index in the flat output (a float field), or the
-        #: slice of its entries (a tuple field); and all of them picked at once from a tuple.
+        # Per feature field, in order: its index in the flat output (a float field), or the
+        # slice of its entries (a tuple field); all of them are picked at once from a tuple.
         places: list[int | slice] = []
         start = 0
         for _, size in _LAYOUT:

@@ -623,7 +623,7 @@ class SlipperyBipedEnv(gym.Env, EzPickle):
         )
         if reason is not None:
             self._episode_over = f"the episode has terminated ({reason}): call reset() first"
-        reward = sum(map(terms.__getitem__, REWARD_KEYS))  # (in that order, as the terms sum)
+        reward = sum(map(terms.__getitem__, REWARD_KEYS))  # (map: no generator, once per step)
         info = self._info(features, snapshot, result, events=result.events, reason=reason)
         info.update(terms)
         if self.render_mode == "human":

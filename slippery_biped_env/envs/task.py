@@ -131,12 +131,9 @@ class WalkingTask:
     @staticmethod
     def fall_reason(tests: list[float]) -> str | None:
         """The first of :data:`FALL_REASONS` whose test in :meth:`outputs` holds, if one does."""
-        if not any(tests):  # (every step but an episode's last: one C call)
+        if not any(tests):  # (every step but a fall's: one C call)
             return None
-        for reason, test in zip(FALL_REASONS, tests, strict=True):
-            if test:
-                return reason
-        return None
+        return next(reason for reason, test in zip(FALL_REASONS, tests, strict=True) if test)
 
     def reward_terms(
         self,

@@ -61,12 +61,20 @@ def add_info(
     return vector_infos
 
 
-def _column_for(value: Any, num_envs: int) -> np.ndarray:
-    """Gymnasium's empty column for an info value: numbers typed as the value, arrays stacked,
-    anything else in an object array."""
+def _kind_of(value: Any) -> str:
+    """How Gymnasium's vector infos hold a value's column: ``"number"`` (an array typed as the
+    value), ``"array"`` (the values stacked) or ``"object"`` (each value as it is)."""
     if type(value) in (int, float, bool) or issubclass(type(value), np.number):
+        return "number"
+    return "array" if isinstance(value, np.ndarray) else "object"
+
+
+def _column_for(value: Any, num_envs: int) -> np.ndarray:
+    """Gymnasium's empty column for an info value (:func:`_kind_of`)."""
+    kind = _kind_of(value)
+    if kind == "number":
         return np.zeros(num_envs, dtype=type(value))
-    if isinstance(value, np.ndarray):
+    if kind == "array":
         return np.zeros((num_envs, *value.shape), dtype=value.dtype)
     return np.full(num_envs, fill_value=None, dtype=object)
 
@@ -87,7 +95,7 @@ def _merged_by_key(infos: list[dict[str, Any]]) -> dict[str, Any]:
     the same arrays (typed by the first env's value, as Gymnasium's), every mask all true.
 
     The columns are the infos' values transposed in one pass, and each array is made from
-    its column at once: filling empty arrays key by key cost twice as much (260 against 120
+    its column at once: filling empty arrays key by key cost twice as much (260 against 140
     us for 16 robots, 5 % of their step)."""
     num_envs = len(infos)
     all_true = np.ones(num_envs, dtype=np.bool_)
@@ -95,15 +103,29 @@ def _merged_by_key(infos: list[dict[str, Any]]) -> dict[str, Any]:
     columns = zip(*[info.values() for info in infos], strict=True)
     for key, column in zip(infos[0], columns, strict=True):
         first = column[0]
-        kind = type(first)
-        if kind in (int, float, bool) or issubclass(kind, np.number):
-            array = np.array(column, dtype=kind)
-        elif kind is np.ndarray:  # (stacked: rows of another shape raise, as Gymnasium's)
-            array = np.array(column, dtype=first.dtype)
+        kind = _kind_of(first)
+        if kind == "number":
+            array = np.array(column, dtype=type(first))
+        elif kind == "array":
+            array = _stacked(column, first, num_envs)
         else:  # (each value as it is: an array made from tuples or lists would take rows)
             array = np.fromiter(column, dtype=object, count=num_envs)
         merged[key], merged[f"_{key}"] = array, all_true.copy()
     return merged
+
+
+def _stacked(column: tuple[Any, ...], first: np.ndarray, num_envs: int) -> np.ndarray:
+    """A column of arrays stacked as Gymnasium stacks it: at once when the rows stack, else row
+    by row into the first's shape (rows that broadcast into it; others raise, as there)."""
+    try:
+        array = np.array(column, dtype=first.dtype)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape != (num_envs, *first.shape):
+        array = _column_for(first, num_envs)
+        for i, value in enumerate(column):
+            array[i] = value
+    return array
 
 
 class SlipperyBipedVectorEnv(VectorEnv):

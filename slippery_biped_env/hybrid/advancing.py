@@ -143,9 +143,9 @@ class AdvanceLoop:
         while not reached(motion.time, end_time):
             # The event-free intervals ahead in one compiled call. Its first interval checks what
             # settling would (the guards under the new input), so it runs before settling.
-            if (run := self.run_chain(end_time)) is not None:
+            if (taken := self.run_chain(end_time)) is not None:
                 if reached(motion.time, end_time):
-                    chain = run
+                    chain = taken
                     break
                 if (fault := rules.sample(motion.foot_modes[0])) is not None:
                     return fault  # (it stopped at a sample instant)
@@ -245,7 +245,9 @@ class AdvanceLoop:
         return 0.0 if self.fastest_slide is None else self.fastest_slide.speed
 
     def _keep_slide(self, time: float, speed: float, state: np.ndarray, held: np.ndarray) -> None:
-        """The :class:`.SlideSample` at ``state`` (of the current domain) under ``held``."""
+        """The :class:`.SlideSample` at ``state`` (of the current domain) under ``held``. Both
+        may be a chain's output buffers, which its next evaluation overwrites: what the sample
+        keeps is copied."""
         motion, n = self.motion, self.motion.n
         observation = self.bindings.observe(motion, motion.domain, held, state=state)
         self.fastest_slide = SlideSample(
