@@ -8,9 +8,11 @@ from, as in training; the first of each is a warm-up and not timed. SlipperyBipe
 ``train.py`` trains it (the newest version, residual mode, friction drawn from [0.05, 1]). The ratio
 at 1 means the env costs PPO no more than Walker2d does; the target is at least 1.2. SB3's own cost
 per step bounds that ratio, so the env's share of PPO's step time is reported too: the same
-vectorised envs stepped alone (random actions, as many steps as the timed rollouts), over PPO's
-time. A third row runs SlipperyBiped as ``train.py`` now steps it: one batched VectorEnv behind
-``slippery_biped_env.agents.envs.VectorEnvAdapter``
+vectorised envs stepped alone, as many steps as the timed rollouts, over PPO's time. They step
+with the actions PPO's last rollout took (clipped to the action space, as SB3 clips them):
+uniform actions over the whole box are another regime for the residual env, whose policy starts
+near a zero residual (they drive its event path). A third row runs SlipperyBiped as ``train.py``
+now steps it: one batched VectorEnv behind ``slippery_biped_env.agents.envs.VectorEnvAdapter``
 (``slippery_biped_env.agents.envs.make_vec_env``, with its episode summaries). Beside the ratio of
 the totals, each round's ratio (its rollouts ran back to back) gives a median and a range: on a
 machine whose speed drifts, one run's ratio strays by a tenth or more.
@@ -75,10 +77,7 @@ def main() -> None:
             times[env_id].append(time.perf_counter() - start)
     elapsed = {env_id: sum(seconds) for env_id, seconds in times.items()}
     rates = {env_id: args.rollouts * rollout / seconds for env_id, seconds in elapsed.items()}
-    alone = {
-        env_id: env_alone_s(model.get_env(), args.rollouts * n_steps)
-        for env_id, model in models.items()
-    }
+    alone = {env_id: env_alone_s(model, args.rollouts) for env_id, model in models.items()}
     print(f"SB3 PPO, {args.n_envs} envs x {n_steps} steps per rollout, {args.rollouts} rollouts:")
     for env_id, rate in rates.items():
         share = alone[env_id] / elapsed[env_id]
@@ -97,15 +96,19 @@ def main() -> None:
         )
 
 
-def env_alone_s(venv, steps: int) -> float:
-    """Seconds the vectorised envs take for ``steps`` steps of random actions on their own."""
+def env_alone_s(model, rollouts: int) -> float:
+    """Seconds ``model``'s vectorised envs take on their own for ``rollouts`` rollouts of the
+    actions its last rollout took (clipped to the action space, as SB3 clips them)."""
+    venv, buffer = model.get_env(), model.rollout_buffer
+    actions = buffer.actions
+    if buffer.generator_ready:  # (flattened env by env for the updates: back to steps x envs)
+        actions = actions.reshape(buffer.n_envs, buffer.buffer_size, -1).swapaxes(0, 1)
+    actions = np.clip(actions, venv.action_space.low, venv.action_space.high)
     venv.reset()
-    actions = [
-        np.stack([venv.action_space.sample() for _ in range(venv.num_envs)]) for _ in range(steps)
-    ]
     start = time.perf_counter()
-    for action in actions:
-        venv.step(action)
+    for _ in range(rollouts):
+        for action in actions:
+            venv.step(action)
     return time.perf_counter() - start
 
 
