@@ -16,19 +16,20 @@ process makes its env, steps it ``WARM_UP_STEPS`` times (the compile cache loade
 under way), switches counting on (``callgrind_control``), takes ``--steps`` steps with the
 setting's actions and switches counting off. The settings are ``step_breakdown.py``'s: dry
 ground and ice with a zero residual, ice with residuals drawn from the whole action box (the
-event path at its most frequent), and the training setting of ``bench_train.py``. Valgrind runs
-the code about fifty times slower than the processor, so a run of the four settings at 300 steps
-takes about four minutes a checkout (the training setting's draw imports torch, half a minute
-under Valgrind).
+event path at its most frequent), and the training setting of ``bench_train.py``. Their actions
+are drawn here, once, and every checkout steps the same ones (the counted process needs only
+the env). Valgrind runs the code about fifty times slower than the processor, so a run of the
+four settings at 300 steps takes about three minutes a checkout.
 
 Needs Valgrind (``apt install valgrind``): a development tool, not a dependency of the package.
 
-Run: ``python benchmarks/instructions.py [--steps 300] [--trees PATH [PATH ...]]``.
+Run: ``PYTHONPATH=. python benchmarks/instructions.py [--steps 300] [--trees PATH [PATH ...]]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
@@ -36,27 +37,31 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from step_breakdown import SETTINGS  # (this folder's: the settings timed there)
+import numpy as np
+
+if TYPE_CHECKING:
+    from step_breakdown import Setting
 
 #: Steps before counting starts.
 WARM_UP_STEPS = 50
 _COLLECTED = re.compile(r"Collected\s*:\s*(\d+)")
 
 
-def child(setting: int, steps: int) -> None:
-    """The counted process: warm up, count ``steps`` env steps of ``SETTINGS[setting]``, stop
-    counting."""
+def child(friction: float | list[float], actions_path: str) -> None:
+    """The counted process: warm up, count the env steps of the actions saved at
+    ``actions_path`` after the first ``WARM_UP_STEPS``, stop counting."""
     import gymnasium as gym
-    import numpy as np
 
     import slippery_biped_env  # noqa: F401  (registers the envs)
     from slippery_biped_env.envs import LATEST_ENV_ID
 
-    chosen = SETTINGS[setting]
-    env = gym.make(LATEST_ENV_ID, friction=chosen.friction)
+    env = gym.make(
+        LATEST_ENV_ID, friction=tuple(friction) if isinstance(friction, list) else friction
+    )
     env.reset(seed=0)
-    actions = chosen.draw(np.random.default_rng(0), WARM_UP_STEPS + steps)
+    actions = np.load(actions_path)
 
     def run(indices: range) -> None:
         for i in indices:
@@ -66,7 +71,7 @@ def child(setting: int, steps: int) -> None:
 
     run(range(WARM_UP_STEPS))
     _instrument("on")
-    run(range(WARM_UP_STEPS, WARM_UP_STEPS + steps))
+    run(range(WARM_UP_STEPS, len(actions)))
     _instrument("off")
 
 
@@ -76,9 +81,12 @@ def _instrument(state: str) -> None:
     )
 
 
-def count(tree: Path, setting: int, steps: int) -> float:
-    """Instructions per step of one setting, with ``tree`` first on the import path."""
+def count(tree: Path, setting: Setting, steps: int) -> float:
+    """Instructions per step of one setting, with ``tree`` on the import path (after this
+    folder)."""
     with tempfile.TemporaryDirectory() as scratch:
+        actions_path = Path(scratch) / "actions.npy"
+        np.save(actions_path, setting.draw(np.random.default_rng(0), WARM_UP_STEPS + steps))
         command = [
             "valgrind",
             "--tool=callgrind",
@@ -87,8 +95,8 @@ def count(tree: Path, setting: int, steps: int) -> float:
             sys.executable,
             __file__,
             "--child",
-            str(setting),
-            str(steps),
+            json.dumps(setting.friction),
+            str(actions_path),
         ]
         environment = {**os.environ, "PYTHONPATH": str(tree)}
         result = subprocess.run(command, capture_output=True, text=True, env=environment)
@@ -107,21 +115,24 @@ def main() -> None:
         default=[Path(__file__).resolve().parents[1]],
         help="checkouts to count in (the first is the base of the ratios)",
     )
-    parser.add_argument("--child", nargs=2, type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(*args.child)
+        child(json.loads(args.child[0]), args.child[1])
         return
     if args.steps < 1:
         parser.error("--steps must be at least 1")
     if shutil.which("valgrind") is None or shutil.which("callgrind_control") is None:
         sys.exit("instructions.py needs Valgrind (valgrind and callgrind_control on the PATH)")
+    # (here, not at the top: the counted process imports the env alone, from its checkout)
+    from step_breakdown import SETTINGS  # (this folder's: the settings timed there)
+
     trees = [tree.resolve() for tree in args.trees]
     print(f"thousand instructions per step ({args.steps} steps after {WARM_UP_STEPS})")
     print("| setting | " + " | ".join(str(tree) for tree in trees) + " |")
     print("|---|" + "---|" * len(trees))
-    for index, setting in enumerate(SETTINGS):
-        counts = [count(tree, index, args.steps) for tree in trees]
+    for setting in SETTINGS:
+        counts = [count(tree, setting, args.steps) for tree in trees]
         cells = [f"{counts[0] / 1e3:.1f}"]
         cells += [f"{value / 1e3:.1f} ({value / counts[0]:.3f})" for value in counts[1:]]
         print(f"| {setting.label} | " + " | ".join(cells) + " |", flush=True)

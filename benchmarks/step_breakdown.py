@@ -33,8 +33,11 @@ from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
+from bench_train import AGENT as TRAINED_AGENT  # (this folder's: the training it times)
+from bench_train import ENVS as TRAINED_ENVS
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
+from slippery_biped_env.agents.builders import hyperparameters
 from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
@@ -117,26 +120,28 @@ class Setting(NamedTuple):
 
 
 def _uniform(half_width: float) -> Callable[[np.random.Generator, int], np.ndarray]:
+    """Residuals drawn uniformly from +-``half_width`` (a fraction of the action box)."""
     return lambda rng, steps: rng.uniform(-half_width, half_width, (steps, 4))
 
 
 def _initial_policy(rng: np.random.Generator, steps: int) -> np.ndarray:
-    """Residual PPO's actions before any update: zero mean, its initial standard deviation."""
-    from slippery_biped_env.agents.builders import hyperparameters  # (imports torch: only here)
-
+    """``bench_train.py``'s agent's actions before any update: zero mean, its initial standard
+    deviation (from the agents' table), clipped to the box as SB3 clips them."""
     std = np.exp(hyperparameters(TRAINED_AGENT)["policy_kwargs"]["log_std_init"])
     return np.clip(rng.normal(0.0, std, (steps, 4)), -1.0, 1.0)
 
 
-#: The agent whose training setting is timed (as ``benchmarks/bench_train.py``).
-TRAINED_AGENT = "residual-ppo"
+#: The friction range of ``bench_train.py``'s env (its action mode is the default, residual).
+TRAINING_FRICTION = TRAINED_ENVS[LATEST_ENV_ID]["friction"]
 #: The settings timed.
 SETTINGS = (
     Setting("mu = 1.0", 1.0, _uniform(0.0)),
     Setting("mu = 0.05", 0.05, _uniform(0.0)),
     Setting("mu = 0.053, random residuals (+-1.0)", 0.053, _uniform(1.0)),
     Setting(
-        "training: mu from [0.05, 1], residual PPO's initial policy", (0.05, 1.0), _initial_policy
+        f"training: mu from {list(TRAINING_FRICTION)}, {TRAINED_AGENT}'s initial policy",
+        TRAINING_FRICTION,
+        _initial_policy,
     ),
 )
 
