@@ -87,26 +87,35 @@ class HybridBackend:
         sim = self.simulator
         events = sim.reset_at_touchdown(q, qd_minus, stance_leg)
         self._steps.reset(sim.time)
-        report = self._report(events)
+        records, steps, impacts = self._event_records(events)
+        report = PeriodReport(records, steps, impacts=impacts)
         report.impact_loss = sim.totals["impact_loss"]
         if sim.fault is not None:
             report.termination, report.termination_detail = sim.fault.reason, str(sim.fault)
         return report
 
     def advance(self, duration_s: float, held_input: np.ndarray) -> PeriodReport:
-        result: AdvanceResult = self.simulator.advance(duration_s, held_input=held_input)
-        report = self._report(result.events)
-        report.motor_work, report.positive_work = result.motor_work, result.positive_work
-        report.friction_work, report.slip_distance = result.friction_work, result.slip_distance
-        report.impact_loss = result.impact_loss
+        result: AdvanceResult = self.simulator.advance(duration_s, held_input)
+        fastest_slide = None
         if (slide := result.fastest_slide) is not None:
             torque = self.biped.labellings[slide.stance_leg].torques_to_mujoco(slide.torque)
             grounded = self._grounded(slide.stance_leg, slide.modes)
-            report.fastest_slide = (slide.q, slide.qd, slide.qdd, torque, grounded)
-        if result.fault is not None:
-            report.termination = result.fault.reason
-            report.termination_detail = str(result.fault)
-        return report
+            fastest_slide = (slide.q, slide.qd, slide.qdd, torque, grounded)
+        records, steps, impacts = self._event_records(result.events)
+        fault = result.fault
+        return PeriodReport(  # (positional: once a period, keywords cost as much as the rest)
+            records,
+            steps,
+            result.motor_work,
+            result.positive_work,
+            result.friction_work,
+            result.slip_distance,
+            result.impact_loss,
+            None if fault is None else fault.reason,
+            None if fault is None else str(fault),
+            impacts,
+            fastest_slide,
+        )
 
     def get_state(self) -> dict[str, Any]:
         """The simulator's full state and the step count's, for :meth:`set_state`."""
@@ -121,36 +130,35 @@ class HybridBackend:
         order = (stance_leg, self.biped.labellings[stance_leg].swing_leg)
         return {leg: mode.kind != "flight" for leg, mode in zip(order, modes, strict=True)}
 
-    def _report(self, events: list[Event]) -> PeriodReport:
+    def _event_records(self, events: list[Event]) -> tuple[list[dict[str, Any]], int, list[Any]]:
+        """A period's events as its report gives them: their records, the steps among them
+        (:mod:`~slippery_biped_env.hybrid.steps` defines what a step is) and the impacts."""
         if not events:  # (most periods: nothing to count or record)
-            return PeriodReport()
+            return [], 0, []
         impacts = []
         for event in events:
             if event.is_impact and event.modes_after is not None:
                 grounded = self._grounded(event.stance_after, event.modes_after)
                 impacts.append((event.q_after, event.qd_before, event.qd_after, grounded))
-        return PeriodReport(
-            events=[{"time": event.time, "edge": event.edge} for event in events],
-            steps=len(self._steps.steps_in(events)),  # hybrid.steps: what a step is
-            impacts=impacts,
-        )
+        records = [{"time": event.time, "edge": event.edge} for event in events]
+        return records, len(self._steps.steps_in(events)), impacts
 
     def snapshot(self) -> Snapshot:
         sim = self.simulator
-        observation = sim.observe()
+        torque, reference_torque, contact_forces, qdd = sim.readings()
         stance_mode, other_mode = sim.foot_modes
-        return Snapshot(
-            q=sim.q,
-            qd=sim.qd,
-            qdd=observation.qdd,
-            stance_leg=sim.stance_leg,
-            domain=sim.domain.kind,
-            foot_modes=(stance_mode.kind, other_mode.kind),
-            mu=sim.mu,
-            contact_forces=observation.contact_forces,
-            torque=observation.torque,
-            reference_torque=observation.reference_torque,
-            totals=sim.totals,
+        return Snapshot(  # (positional: keywords cost 1 % of an event-free step, once a period)
+            sim.q,
+            sim.qd,
+            qdd,
+            sim.stance_leg,
+            sim.domain.kind,
+            (stance_mode.kind, other_mode.kind),
+            sim.mu,
+            contact_forces,
+            torque,
+            reference_torque,
+            sim.totals,
         )
 
 

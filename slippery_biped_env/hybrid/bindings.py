@@ -220,14 +220,36 @@ class CompiledBindings:
         """The observation at the current state and domain, under ``held`` (default: the input
         held now), with a sampled reference's torque as the reference torque. The outputs that
         the end of an advance left (:attr:`.Motion.observed`) are read, not evaluated again."""
-        sample = None
-        if self.reference is not None:  # the controller is not in the integrator: its sample
-            low, high = self.stance_torque_limits[motion.stance]
-            sample = np.minimum(np.maximum(motion.reference_sample, low), high)
+        sample = self._sampled_reference(motion)
         if held is None and motion.observed is not None:  # evaluated at the period's end
             return self.observation_of(motion.observed, sample)
         held = motion.held if held is None else held
         return self.observe(motion, motion.domain, held, reference_torque=sample)
+
+    def readings(self, motion: Motion) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(torque, reference torque, contact forces, qdd) of :meth:`observe_now` under the
+        input held now (copies): what an env reports after every control period. Read from the
+        outputs, without the :class:`Observation` (whose building and other copies cost about
+        4 % of an event-free env step)."""
+        observed = motion.observed
+        if observed is None:
+            observed = self.evaluate_observe(motion)
+        res = observed.res
+        sample = self._sampled_reference(motion)
+        return (
+            res.torque.copy(),
+            res.reference_torque.copy() if sample is None else sample,
+            res.contact_forces.reshape(2, 2).copy(),
+            res.qdd.copy(),
+        )
+
+    def _sampled_reference(self, motion: Motion) -> np.ndarray | None:
+        """The reference torque of a sampled controller's last sample, saturated (stance order,
+        N m); None when the controller is in the integrator (its torque is an output there)."""
+        if self.reference is None:
+            return None
+        low, high = self.stance_torque_limits[motion.stance]
+        return np.minimum(np.maximum(motion.reference_sample, low), high)
 
     @staticmethod
     def observation_of(

@@ -258,6 +258,11 @@ class HybridSimulator:
         held = None if held_input is None else check_held(held_input, self._m)
         return self._bindings.observe_now(self._motion, held)
 
+    def readings(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`observe`'s torque, reference torque, contact forces and qdd, in that order
+        (copies): the part of it an env reports after every control period, at less cost."""
+        return self._bindings.readings(self._motion)
+
     def get_state(self) -> SimulatorState:
         """The full state of the simulation, to restore later with :meth:`set_state`."""
         return save_state(

@@ -196,3 +196,26 @@ def test_a_period_that_a_chain_ends_is_observed_from_the_chain_as_observe_would_
         for name in _OBSERVED:
             assert np.array_equal(getattr(read, name), getattr(evaluated, name)), name
     assert sum(1 for e in sim.events if e.is_impact) >= 2 and from_chain > 50
+
+
+def test_the_readings_an_env_reports_are_the_observations_as_copies(amber):
+    """``readings()`` (what the env's snapshot reads after every period) gives ``observe()``'s
+    torque, reference torque, contact forces and accelerations, bit for bit, whether a chain's
+    outputs hold the observation or the domain's ``observe`` is evaluated afresh; and copies,
+    which the next period does not overwrite."""
+    (sim,) = _twins(amber, "sticky-0.30", 1.0, "pd")[:1]
+    fields = ("torque", "reference_torque", "contact_forces", "qdd")
+    read_from = set()
+    for _ in range(150):  # (chains end periods once an impact has moved the sample instants)
+        sim.advance(PERIOD_S, np.full(4, 0.5))
+        for fresh in (False, True):
+            if fresh:
+                sim._motion.observed = None
+            read_from.add(None if sim._motion.observed is None else sim._motion.observed.name)
+            readings, observation = sim.readings(), sim.observe()
+            for name, reading in zip(fields, readings, strict=True):
+                assert np.array_equal(reading, getattr(observation, name)), name
+    kept = [reading.copy() for reading in readings]
+    sim.advance(PERIOD_S, np.full(4, -0.5))
+    assert all(np.array_equal(a, b) for a, b in zip(readings, kept, strict=True))
+    assert None in read_from and any(name and "chain" in name for name in read_from)
