@@ -29,10 +29,14 @@ class StepInfo(dict):
     __slots__ = ()
 
     def __deepcopy__(self, memo: dict[int, Any]) -> StepInfo:
-        copied = StepInfo()
+        copied = StepInfo(self)  # (every entry at once: the atoms are shared, the rest replaced)
         memo[id(self)] = copied
-        for key, value in self.items():  # (mostly atoms: those without a call)
-            copied[key] = value if value.__class__ in _ATOMS else _copied(value, memo)
+        for key, value in self.items():
+            kind = value.__class__
+            if kind is np.ndarray:  # (the commonest entry that is not an atom: no call)
+                copied[key] = value.copy()
+            elif kind not in _ATOMS:
+                copied[key] = _copied(value, memo)
         return copied
 
 
@@ -43,10 +47,10 @@ def _copied(value: Any, memo: dict[int, Any]) -> Any:
         return value
     if kind is np.ndarray:
         return value.copy()
-    if kind is tuple and all(item.__class__ in _ATOMS for item in value):
+    if kind is tuple and _ATOMS.issuperset(map(type, value)):  # (map: no generator)
         return value
     if kind is list:  # (the period's events: records of atoms)
         return [_copied(item, memo) for item in value]
-    if kind is dict and all(item.__class__ in _ATOMS for item in value.values()):
+    if kind is dict and _ATOMS.issuperset(map(type, value.values())):
         return dict(value)
     return copy.deepcopy(value, memo)
