@@ -117,7 +117,6 @@ def _foot_consistent(
     mu: float,
     force: Sequence[float],
     acceleration: Sequence[float],
-    *,
     on_boundary: bool = False,
 ) -> bool:
     if mode is FootMode.FLIGHT:
@@ -178,16 +177,19 @@ def _choose(
     at_rest = tuple(abs(v) <= GROUND_TOL for v in tangential_velocity)
     forced = forced or {}
     free = [i for i in range(2) if i not in forced and on_ground[i]]
+    decided = [i for i in range(2) if i not in forced]  # (the feet whose consistency is tested)
     consistent, singular, redundant = [], [], False
     torques = []
+    # (A decision tests up to sixteen candidates, many decisions a period on slippery ground:
+    # the loop below avoids generators and keyword calls, a third of its cost.)
     for modes in candidate_modes(on_ground, tangential_velocity):
-        if any(modes[foot] is not mode for foot, mode in forced.items()):
+        if forced and any(modes[foot] is not mode for foot, mode in forced.items()):
             continue
         outcome = solve(modes)
         if outcome.torque is not None:
             torques.append(outcome.torque)
         if not outcome.painleve > 0:
-            if any(mode in _SLIPS for mode in modes):
+            if modes[0] in _SLIPS or modes[1] in _SLIPS:
                 singular.append(modes)
             else:
                 redundant = True
@@ -195,28 +197,20 @@ def _choose(
         # (as floats: the same IEEE operations as on numpy's scalars, a fraction of the cost)
         forces, accelerations = outcome.forces.tolist(), outcome.accelerations.tolist()
         if not all(
-            map(math.isfinite, (*forces[0], *forces[1], *accelerations[0], *accelerations[1]))
+            map(math.isfinite, [*forces[0], *forces[1], *accelerations[0], *accelerations[1]])
         ):
             continue
-        if not all(
-            _foot_consistent(
-                modes[i],
-                on_ground[i],
-                at_rest[i],
-                mu[i],
-                forces[i],
-                accelerations[i],
-                on_boundary=on_boundary,
-            )
-            for i in range(2)
-            if i not in forced
-        ):
-            continue
-        if all(modes[i] is (FootMode.STICK if at_rest[i] else modes[i]) for i in free) and all(
-            modes[i] is not FootMode.FLIGHT for i in free
-        ):
-            return modes  # every grounded foot stays, every resting one sticks: static friction
-        consistent.append(modes)
+        for i in decided:
+            if not _foot_consistent(
+                modes[i], on_ground[i], at_rest[i], mu[i], forces[i], accelerations[i], on_boundary
+            ):
+                break
+        else:
+            if all(modes[i] is (FootMode.STICK if at_rest[i] else modes[i]) for i in free) and all(
+                modes[i] is not FootMode.FLIGHT for i in free
+            ):
+                return modes  # every grounded foot stays, every resting one sticks: static friction
+            consistent.append(modes)
     if len(consistent) == 1:
         return consistent[0]
     names = ", ".join("/".join(mode.value for mode in modes) for modes in consistent) or "none"
