@@ -244,7 +244,8 @@ class TransitionRules:
             ),
         )
         self.project_to_contacts(terms, on_ground, stopped)
-        feet = [self.biped.evaluate(motion.q, motion.qd).feet[leg] for leg in legs]
+        terms = self.biped.evaluate(motion.q, motion.qd)  # (after the projection)
+        feet = [terms.feet[leg] for leg in legs]
         velocity = tuple(float(foot.velocity[0]) for foot in feet)
         friction = motion.friction
         mu = tuple(
@@ -520,7 +521,8 @@ class TransitionRules:
 
     def project_to_contacts(self, terms, on_ground: tuple[bool, bool], stopped: int | None) -> None:
         """Remove the grounded feet's residual velocities (~1e-13 m/s after an event) exactly:
-        normal velocity of every grounded foot, tangential of a foot at rest (or just stopped)."""
+        normal velocity of every grounded foot, tangential of a foot at rest (or just stopped).
+        ``terms`` are the biped's dynamics terms at the current state."""
         motion = self.motion
         rows = []
         for foot, (leg, grounded) in enumerate(
@@ -537,7 +539,7 @@ class TransitionRules:
         matrix = np.array(rows)
         _, qd_plus, _ = contact_impulse(terms.mass_matrix, matrix, matrix.T, motion.qd)
         if all_finite(qd_plus):  # (rows of two point feet are independent)
-            kinetic_before = self.kinetic_energy()
+            kinetic_before = terms.kinetic_energy  # (the terms are those of the state now)
             motion.x[motion.n : 2 * motion.n] = qd_plus
             # an inelastic impulse like any other: what it removes is booked as impact loss
             motion.impact_loss += kinetic_before - self.kinetic_energy()
