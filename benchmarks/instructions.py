@@ -16,10 +16,11 @@ process makes its env, steps it ``WARM_UP_STEPS`` times (the compile cache loade
 under way), switches counting on (``callgrind_control``), takes ``--steps`` steps with the
 setting's actions and switches counting off. The settings are ``step_breakdown.py``'s: dry
 ground and ice with a zero residual, ice with residuals drawn from the whole action box (the
-event path at its most frequent), and the training setting of ``bench_train.py``. Their actions
-are drawn here, once, and every checkout steps the same ones (the counted process needs only
-the env). Valgrind runs the code about fifty times slower than the processor, so a run of the
-four settings at 300 steps takes about three minutes a checkout.
+event path at its most frequent), and the training setting of ``bench_train.py``, over its whole
+friction range and at its slippery end. Their actions are drawn here, once, and every checkout
+steps the same ones (the counted process needs only the env). Valgrind runs the code about fifty
+times slower than the processor, so a run of the five settings at 300 steps takes about four
+minutes a checkout.
 
 Needs Valgrind (``apt install valgrind``): a development tool, not a dependency of the package.
 

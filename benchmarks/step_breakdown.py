@@ -1,11 +1,15 @@
 """Where one ``SlipperyBiped-v2`` step goes: inclusive wall time per step of its main parts.
 
-Times the env's own steps in four settings: dry ground and ice with a zero residual; ice with
+Times the env's own steps in five settings: dry ground and ice with a zero residual; ice with
 random residuals, drawn uniformly from the whole action box (the legs touch down often and the
-feet's modes are decided again and again: the event path at its most frequent); and the setting
+feet's modes are decided again and again: the event path at its most frequent); the setting
 ``benchmarks/bench_train.py`` trains in, friction drawn per episode from [0.05, 1] and residuals
 drawn as residual PPO's initial policy draws them (a zero mean, its initial standard deviation,
-clipped to the box), whose cost per step bounds that benchmark's ratio.
+clipped to the box), whose cost per step bounds that benchmark's ratio; and the same policy on
+the slippery end of that range alone, friction from [0.05, 0.1]. There the feet stick and slip
+in turn under the policy's noise (mostly the stance foot in double support), a third or more of
+the periods hold an event, and the event path is most of the step: the regime an agent for
+low friction trains in, which the other settings do not show.
 
 A timer goes around each part listed in :data:`PARTS`: the physics backend's advance and
 snapshot, the features' call, the info, the observation and the reward, and inside the advance
@@ -133,6 +137,8 @@ def _initial_policy(rng: np.random.Generator, steps: int) -> np.ndarray:
 
 #: The friction range of ``bench_train.py``'s env (its action mode is the default, residual).
 TRAINING_FRICTION = TRAINED_ENVS[LATEST_ENV_ID]["friction"]
+#: The slippery end of that range: below mu = 0.1, where the event path dominates.
+LOW_FRICTION = (TRAINING_FRICTION[0], 0.1)
 #: The settings timed.
 SETTINGS = (
     Setting("mu = 1.0", 1.0, _uniform(0.0)),
@@ -141,6 +147,11 @@ SETTINGS = (
     Setting(
         f"training: mu from {list(TRAINING_FRICTION)}, {TRAINED_AGENT}'s initial policy",
         TRAINING_FRICTION,
+        _initial_policy,
+    ),
+    Setting(
+        f"low-friction training: mu from {list(LOW_FRICTION)}, {TRAINED_AGENT}'s initial policy",
+        LOW_FRICTION,
         _initial_policy,
     ),
 )
