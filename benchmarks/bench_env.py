@@ -18,7 +18,11 @@ every robot's sample chain is its own call.
 A second line runs the env on ice (``friction=0.05``), where the reference ends up standing in
 double support (both feet on the ground, the two-contact Coulomb problem solved at every stage),
 so double-support stepping is reported beside single support; a third on dry ground
-(``friction=1.0``: single support only, the walking hot path).
+(``friction=1.0``: single support only, the walking hot path). One more v2 line is the regime
+an agent for slippery ground trains in: friction drawn from [0.05, 0.1], the residuals drawn
+as residual PPO's initial policy draws them (zero mean, its initial standard deviation). Under
+that noise the feet stick and slip in turn and a third or more of the control periods hold an
+event, so this line measures the event path, which the zero-residual lines hardly touch.
 
 A last line gives the compiled floor of v2: its compiled sample chain alone (one call per control
 period, which takes the period's samples: a reference evaluation and an integration step each),
@@ -51,16 +55,29 @@ import slippery_biped_env  # (registers the envs)
 from slippery_biped_env.envs import LATEST_ENV_ID, V1_ENV_ID
 
 
-def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tuple[float, int]:
-    """(simulated s per wall s, episodes) over about ``wall_budget_s`` of stepping."""
+def rate(
+    env_id: str,
+    wall_budget_s: float,
+    zero_action: bool,
+    *,
+    noise_std: float | None = None,
+    **kwargs,
+) -> tuple[float, int]:
+    """(simulated s per wall s, episodes) over about ``wall_budget_s`` of stepping: zero
+    actions, actions drawn uniformly from the box, or with ``noise_std`` drawn as a Gaussian
+    policy with that standard deviation and a zero mean draws them (clipped to the box)."""
     env = gym.make(env_id, **kwargs)
     env.reset(seed=0)
     env.action_space.seed(0)
     dt = env.unwrapped.control_period if env_id.startswith("Slippery") else env.unwrapped.dt
     zero = np.zeros(env.action_space.shape)
+    rng = np.random.default_rng(0)
     steps, episodes, start = 0, 1, time.perf_counter()
     while time.perf_counter() - start < wall_budget_s:
-        action = zero if zero_action else env.action_space.sample()
+        if noise_std is not None:
+            action = np.clip(rng.normal(0.0, noise_std, zero.shape), -1.0, 1.0)
+        else:
+            action = zero if zero_action else env.action_space.sample()
         _, _, terminated, truncated, _ = env.step(action)
         steps += 1
         if terminated or truncated:
@@ -69,6 +86,22 @@ def rate(env_id: str, wall_budget_s: float, zero_action: bool, **kwargs) -> tupl
     elapsed = time.perf_counter() - start
     env.close()
     return steps * dt / elapsed, episodes
+
+
+#: The friction of the low-friction training row: the slippery end of ``bench_train.py``'s
+#: range, below mu = 0.1, where the agents for slippery ground train.
+LOW_FRICTION = (0.05, 0.1)
+
+
+def initial_policy_std() -> float:
+    """The standard deviation of ``bench_train.py``'s agent's actions before any update (its
+    table's ``log_std_init``): the residuals a training run starts with."""
+    # (this folder's, and torch with it: imported for this row alone, not for --check)
+    from bench_train import AGENT
+
+    from slippery_biped_env.agents.builders import hyperparameters
+
+    return float(np.exp(hyperparameters(AGENT)["policy_kwargs"]["log_std_init"]))
 
 
 #: Robots of the batched row.
@@ -189,6 +222,11 @@ def main() -> None:
         ):
             value, episodes = rate(env_id, args.seconds, zero_action=True, **kwargs)
             rows.append((f"{env_id} ({label})", value, episodes))
+    noise_std = initial_policy_std()
+    value, episodes = rate(
+        LATEST_ENV_ID, args.seconds, False, noise_std=noise_std, friction=LOW_FRICTION
+    )
+    rows.append((f"{LATEST_ENV_ID} (mu {list(LOW_FRICTION)}, policy noise)", value, episodes))
     value, episodes = batched_rate(LATEST_ENV_ID, args.seconds, BATCH)
     batched_label = f"{LATEST_ENV_ID} batched, N = {BATCH} (all robots)"
     rows.append((batched_label, value, episodes))

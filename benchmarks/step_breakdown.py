@@ -37,11 +37,11 @@ from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
+from bench_env import LOW_FRICTION, initial_policy_std  # (this folder's, as below)
 from bench_train import AGENT as TRAINED_AGENT  # (this folder's: the training it times)
 from bench_train import ENVS as TRAINED_ENVS
 
 import slippery_biped_env  # noqa: F401  (registers the envs)
-from slippery_biped_env.agents.builders import hyperparameters
 from slippery_biped_env.dynamics import CompiledFunction
 from slippery_biped_env.envs import LATEST_ENV_ID
 from slippery_biped_env.envs.hybrid_backend import HybridBackend
@@ -131,14 +131,11 @@ def _uniform(half_width: float) -> Callable[[np.random.Generator, int], np.ndarr
 def _initial_policy(rng: np.random.Generator, steps: int) -> np.ndarray:
     """``bench_train.py``'s agent's actions before any update: zero mean, its initial standard
     deviation (from the agents' table), clipped to the box as SB3 clips them."""
-    std = np.exp(hyperparameters(TRAINED_AGENT)["policy_kwargs"]["log_std_init"])
-    return np.clip(rng.normal(0.0, std, (steps, 4)), -1.0, 1.0)
+    return np.clip(rng.normal(0.0, initial_policy_std(), (steps, 4)), -1.0, 1.0)
 
 
 #: The friction range of ``bench_train.py``'s env (its action mode is the default, residual).
 TRAINING_FRICTION = TRAINED_ENVS[LATEST_ENV_ID]["friction"]
-#: The slippery end of that range: below mu = 0.1, where the event path dominates.
-LOW_FRICTION = (TRAINING_FRICTION[0], 0.1)
 #: The settings timed.
 SETTINGS = (
     Setting("mu = 1.0", 1.0, _uniform(0.0)),
