@@ -229,8 +229,8 @@ class CompiledBindings:
     def readings(self, motion: Motion) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(torque, reference torque, contact forces, qdd) of :meth:`observe_now` under the
         input held now (copies): what an env reports after every control period. Read from the
-        outputs, without the :class:`Observation` (whose building and other copies cost about
-        4 % of an event-free env step)."""
+        outputs, without building the :class:`Observation` and copying what the env does not
+        report (a few per cent of an event-free env step)."""
         observed = motion.observed
         if observed is None:
             observed = self.evaluate_observe(motion)

@@ -180,8 +180,8 @@ def _choose(
     decided = [i for i in range(2) if i not in forced]  # (the feet whose consistency is tested)
     consistent, singular, redundant = [], [], False
     torques = []
-    # (A decision tests up to sixteen candidates, many decisions a period on slippery ground:
-    # the loop below avoids generators and keyword calls, a third of its cost.)
+    # (A decision tests up to sixteen candidates, and on slippery ground there are decisions in
+    # most periods: the loop avoids generators and keyword calls, a fifth of its own time.)
     for modes in candidate_modes(on_ground, tangential_velocity):
         if forced and any(modes[foot] is not mode for foot, mode in forced.items()):
             continue
