@@ -103,7 +103,7 @@ class HybridBackend:
             fastest_slide = (slide.q, slide.qd, slide.qdd, torque, grounded)
         records, steps, impacts = self._event_records(result.events)
         fault = result.fault
-        return PeriodReport(  # (positional: once a period, keywords cost as much as the rest)
+        return PeriodReport(  # (positional, as the snapshot below: once every period)
             records,
             steps,
             result.motor_work,
@@ -147,7 +147,7 @@ class HybridBackend:
         sim = self.simulator
         torque, reference_torque, contact_forces, qdd = sim.readings()
         stance_mode, other_mode = sim.foot_modes
-        return Snapshot(  # (positional: keywords cost 1 % of an event-free step, once a period)
+        return Snapshot(  # (positional: eleven keywords cost 0.7 % of an event-free step)
             sim.q,
             sim.qd,
             qdd,
