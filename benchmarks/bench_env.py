@@ -75,7 +75,7 @@ def rate(
     steps, episodes, start = 0, 1, time.perf_counter()
     while time.perf_counter() - start < wall_budget_s:
         if noise_std is not None:
-            action = np.clip(rng.normal(0.0, noise_std, zero.shape), -1.0, 1.0)
+            action = policy_noise(rng, noise_std, zero.shape)
         else:
             action = zero if zero_action else env.action_space.sample()
         _, _, terminated, truncated, _ = env.step(action)
@@ -91,6 +91,12 @@ def rate(
 #: The friction of the low-friction training row: the slippery end of ``bench_train.py``'s
 #: range, below mu = 0.1, where the agents for slippery ground train.
 LOW_FRICTION = (0.05, 0.1)
+
+
+def policy_noise(rng: np.random.Generator, std: float, shape: tuple[int, ...]) -> np.ndarray:
+    """Actions of a Gaussian policy with a zero mean and ``std``, clipped to the action box
+    [-1, 1] as SB3 clips them."""
+    return np.clip(rng.normal(0.0, std, shape), -1.0, 1.0)
 
 
 def initial_policy_std() -> float:

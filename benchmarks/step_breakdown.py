@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
-from bench_env import LOW_FRICTION, initial_policy_std  # (this folder's, as below)
+from bench_env import LOW_FRICTION, initial_policy_std, policy_noise  # (this folder's)
 from bench_train import AGENT as TRAINED_AGENT  # (this folder's: the training it times)
 from bench_train import ENVS as TRAINED_ENVS
 
@@ -131,7 +131,7 @@ def _uniform(half_width: float) -> Callable[[np.random.Generator, int], np.ndarr
 def _initial_policy(rng: np.random.Generator, steps: int) -> np.ndarray:
     """``bench_train.py``'s agent's actions before any update: zero mean, its initial standard
     deviation (from the agents' table), clipped to the box as SB3 clips them."""
-    return np.clip(rng.normal(0.0, initial_policy_std(), (steps, 4)), -1.0, 1.0)
+    return policy_noise(rng, initial_policy_std(), (steps, 4))
 
 
 #: The friction range of ``bench_train.py``'s env (its action mode is the default, residual).
